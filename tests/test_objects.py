@@ -419,6 +419,45 @@ def test_capsule_penetration_of_primitives_within_a_tenth_of_a_millimetre(k):
         assert_close(got, ref, atol=1e-5, what="sphere exact")
 
 
+def golden_minimum(f, a, b, iterations=90):
+    """Reference for f convex along segments a-b (N, 3): golden-section search, exact to
+    rounding (the bracket shrinks by 0.618 a step: 1e-19 of the length after 90)."""
+    lo, hi = np.zeros(len(a)), np.ones(len(a))
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+
+    def at(t):
+        return f(a + t[:, None] * (b - a))
+
+    for _ in range(iterations):
+        m1, m2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        left = at(m1) < at(m2)
+        hi, lo = np.where(left, m2, hi), np.where(left, lo, m1)
+    return np.minimum(at(0.5 * (lo + hi)), np.minimum(at(lo * 0), at(lo * 0 + 1)))
+
+
+@pytest.mark.parametrize("k", range(2), ids=["box", "cylinder"])
+def test_convex_capsule_search_is_within_its_tolerance_of_the_exact_minimum(k):
+    """:func:`min_convex` stops a segment once its lower bound (tangents of a convex f) is
+    within CONVEX_TOL_M of its least value, or reaches the radius: every depth is within that
+    tolerance of the exact one, never above it, and capsules that do not touch get 0."""
+    from handgrasp.objects.segments import CONVEX_TOL_M
+
+    shape = primitives(Pose([0.0, 0.01, 0.02], [5, 10, 15]))[k]
+    a, b, r = random_capsules(shape, np.random.default_rng(10 + k), 3000)
+    # segments along a face, across an edge and through a corner region as well
+    corner = shape.pose.to_world(np.array([0.05, -0.0225, 0.1]) if k == 0 else
+                                 np.array([0.033, 0.0, 0.06]))
+    rng = np.random.default_rng(20 + k)
+    a = np.r_[a, corner + rng.uniform(-0.02, 0.02, (500, 3))]
+    b = np.r_[b, corner + rng.uniform(-0.03, 0.03, (500, 3))]
+    r = np.r_[r, rng.uniform(0.005, 0.01, 500)]
+    exact = np.maximum(r - golden_minimum(shape.signed_distance, a, b), 0.0)
+    got = shape.capsule_penetration(a, b, r)
+    assert np.mean(exact > 0) > 0.3
+    assert np.all(got <= exact + 1e-12)  # every answer is f at a point of the segment
+    assert_close(got, exact, atol=CONVEX_TOL_M + 1e-12, what="depth vs golden section")
+
+
 def test_capsule_penetration_of_the_mug(coarse_mug):
     mug = coarse_mug
     a, b, r = random_capsules(mug, np.random.default_rng(7), 300)

@@ -14,7 +14,7 @@ from helpers import assert_close
 
 from handgrasp import FingerIK, Hand
 from handgrasp.cli import main
-from handgrasp.hand.volume import PART_NAMES, HandVolume
+from handgrasp.hand.volume import N_PALM, PART_NAMES, HandVolume
 from handgrasp.hcnn import GraspEvaluator
 from handgrasp.hcnn.solid import CollisionWeights, SolidGraspEvaluator
 from handgrasp.objects import Box, Sphere
@@ -121,6 +121,75 @@ def test_batched_details_equal_a_loop():
         assert_close(d.total[idx], one.total, atol=1e-7)
         assert_close(d.q[idx], one.q, atol=1e-5)
         assert_close(d.depth_by_part[idx], one.depth_by_part, atol=1e-7)
+
+
+def _plain_details(ev, poses):
+    """The evaluation written plainly, one pose, finger and expert at a time, on the public
+    queries (every capsule in W, every self-penetration pair measured): the reference of the
+    batched, culled evaluation."""
+    from handgrasp.hand.kinematics import world_to_root_points
+    from handgrasp.hand.rotations import transform_from_pose
+    from handgrasp.hcnn.solid import proposals
+
+    vol, obj, w = ev.volume, ev.object, ev.weights
+    targets = world_to_root_points(HAND.root2hand, transform_from_pose(poses), ev.pad_targets)
+    qk, errk = proposals(ev.ik, HAND, targets)  # one call: the same float32 IK answers
+    out = []
+    for pose, qs, errs in zip(poses, qk, errk, strict=True):
+        q, contact, depth = ev.idle[0].copy(), np.zeros(5), np.zeros((5, 3))
+
+        def finger_depths(f, qf, q=q, pose=pose):
+            trial = q.copy()
+            trial[f] = qf
+            ends = vol.capsules_world(pose, trial)[N_PALM + 3 * f:N_PALM + 3 * f + 3]
+            return obj.capsule_penetration(ends[:, 0], ends[:, 1], vol.radii[N_PALM + 3 * f:][:3])
+
+        for f in range(5):
+            if ev.involved[f]:
+                best = np.inf
+                for k in np.argsort(errs[f], kind="stable"):
+                    if np.isfinite(errs[f, k]) and errs[f, k] < best:
+                        d = finger_depths(f, qs[f, k])
+                        cost = errs[f, k] + w.penetration * d.sum()
+                        if cost < best:
+                            best, q[f], contact[f], depth[f] = cost, qs[f, k], errs[f, k], d
+            else:
+                d = [finger_depths(f, idle[f]) for idle in ev.idle]
+                pick = int(np.argmin([x.sum() for x in d]))
+                q[f], depth[f] = ev.idle[pick, f], d[pick]
+        ends = vol.capsules_world(pose, q)
+        palm = obj.capsule_penetration(ends[:N_PALM, 0], ends[:N_PALM, 1], vol.radii[:N_PALM])
+        overlap = vol.self_penetration(ends)
+        total = (contact.sum() + w.penetration * (depth.sum() + palm.sum())
+                 + w.self_penetration * overlap.sum())
+        out.append((total, contact, q, np.r_[palm.max(), depth.ravel()], overlap))
+    return [np.array(x) for x in zip(*out, strict=True)]
+
+
+@pytest.mark.parametrize("name", SOLID)
+def test_batched_culled_evaluation_equals_a_plain_one(name):
+    """The evaluation composes frames once, works on coordinate rows, tests every expert that
+    can still win in one pass, culls self-penetration pairs and computes trigonometry in
+    float32: the same choice of experts and the same terms as the plain reference, to the
+    float32 trigonometry's rounding (1e-8 m), for all five fingers involved and for two."""
+    sc = get_scenario(name)
+    rng = np.random.default_rng(5)
+    poses = np.clip(sc.reference_pose + np.c_[rng.normal(0, 0.01, (40, 3)),
+                                              rng.normal(0, 0.1, (40, 3))],
+                    sc.bounds.lower, sc.bounds.upper)
+    used = np.array([True, True, False, True, False])
+    two = Scenario("three", np.where(used[:, None], sc.contacts, 0), used, sc.bounds,
+                   object=sc.object, normals=np.where(used[:, None], sc.normals, 0))
+    for scenario in (sc, two):
+        ev = SolidGraspEvaluator.for_scenario(HAND, FingerIK.default(HAND), scenario)
+        d = ev.details(poses)
+        total, contact, q, by_part, overlap = _plain_details(ev, poses)
+        assert_close(d.q, q, atol=0, what="expert choice")
+        assert_close(d.contact_errors, contact, atol=0, what="contact errors")
+        assert_close(d.depth_by_part, by_part, atol=1e-7, what="depths")
+        assert_close(d.self_penetration, overlap, atol=1e-7, what="self-penetration")
+        assert_close(d.total, total, atol=1e-6, what="E")
+        assert by_part.max() > 1e-3 and overlap.max() > 1e-4  # the terms are exercised
 
 
 def test_idle_fingers_keep_out_of_the_object():

@@ -37,6 +37,26 @@ def test_segment_distance_against_brute_force_and_a_loop():
     assert_close(d, loop, atol=0)
 
 
+def test_culled_self_overlap_equals_every_pair_measured():
+    """SelfOverlap drops pairs by finger planes and palm boxes and measures the rest: the
+    same overlaps as measuring every pair, for random postures of every hand size (its float32
+    trigonometry: 1e-8 m) and for fists and crossed fingers that do overlap."""
+    from handgrasp.hand.overlap import SelfOverlap
+
+    for hand, shape, rng in crossed_cases():
+        vol = HandVolume(hand)
+        q = postures_limits_and_inside(hand, rng, shape + (40,))
+        lo, hi = hand.joint_limits[..., 0], hand.joint_limits[..., 1]
+        q[..., :10, :, 0] = rng.choice([lo[:, 0], hi[:, 0]], axis=0)[None]  # splayed, crossed
+        q[..., 10:20, :, 1:] = hi[:, 1:]  # fists
+        flat = q.reshape(-1, 5, 4)
+        ref = vol.self_penetration(vol.capsules_world(np.zeros(6), flat))
+        got = SelfOverlap(vol)(flat)
+        assert (ref > 0).sum() > 20
+        assert_close(got, ref, atol=1e-7, what="culled vs every pair")
+        assert np.all(((got > 0) == (ref > 0)) | (np.maximum(got, ref) < 1e-7))
+
+
 def test_crossing_segments_have_zero_distance():
     d = segment_distance(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0]),
                          np.array([0, -1.0, 0]), np.array([0, 1.0, 0]))

@@ -27,11 +27,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..hand import Hand
-from ..hand.kinematics import chain_points, chain_tips, world_to_root_points
-from ..hand.rotations import transform_from_pose, transform_points
-from ..hand.volume import N_PALM, PART_NAMES, HandVolume, segment_distance
+from ..hand.kinematics import chain_tips, world_to_root_points
+from ..hand.overlap import SelfOverlap
+from ..hand.rotations import transform_from_pose
+from ..hand.volume import N_PALM, PART_NAMES, HandVolume
 
 Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+#: Poses evaluated at once: the arrays of one chunk stay in the CPU's cache (per pose about
+#: 15 capsules of 7 rows; larger chunks are slower per pose on this machine, smaller ones pay
+#: NumPy's call overhead more often).
+CHUNK = 512
 
 
 @dataclass(frozen=True)
@@ -120,6 +127,7 @@ class SolidGraspEvaluator:
     volume: HandVolume = field(init=False, repr=False)
     pad_targets: Array = field(init=False, repr=False)
     idle: Array = field(init=False, repr=False)
+    overlap: SelfOverlap = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         volume = HandVolume(self.hand)
@@ -127,6 +135,7 @@ class SolidGraspEvaluator:
         pads = self.contacts + volume.pad_radius[:, None] * self.normals
         object.__setattr__(self, "pad_targets", np.where(self.involved[:, None], pads, 0.0))
         object.__setattr__(self, "idle", _idle_postures(self.hand))
+        object.__setattr__(self, "overlap", SelfOverlap(volume))
 
     @classmethod
     def for_scenario(cls, hand: Hand, ik: Any, scenario: Any,
@@ -145,95 +154,151 @@ class SolidGraspEvaluator:
         """The whole evaluation of hand poses (..., 6), metres and radians.
 
         The collision-aware choice tests experts in increasing order of their contact error
-        and stops for a finger once no untested expert can beat the best cost found (the cost
-        is at least the contact error), so most fingers test one or two experts.
+        and keeps, per finger, the least cost; an expert whose contact error is at least the
+        best cost found cannot beat it (the cost is at least the contact error) and is not
+        tested. The closest expert goes first, for every finger at once; then every other
+        expert that can still win, all at once (the same choice as testing them one by one).
+        Poses go in chunks of :data:`CHUNK`.
         """
         pose = self.hand.check_pose(pose)  # the one check of the poses
         lead = pose.shape[:-1]
-        flat_pose = pose.reshape(-1, 6)
-        n = flat_pose.shape[0]
-        H2W = transform_from_pose(flat_pose)  # (N, 4, 4)
-        root2W = np.matmul(H2W[:, None], self.hand.root2hand)  # (N, 5, 4, 4)
-        targets = world_to_root_points(self.hand.root2hand, H2W, self.pad_targets)
-        qk, errk = proposals(self.ik, self.hand, targets)  # (N, 5, K, 4), (N, 5, K)
-        w = self.weights
-        q = np.broadcast_to(self.idle[0], (n, 5, 4)).copy()
-        contact = np.zeros((n, 5))
-        d_fingers = np.zeros((n, 5, 3))
-        inv = self.involved
-        if inv.any():
-            order = np.argsort(errk, axis=-1)
-            best = np.full((n, 5), np.inf)
-            for rank in range(qk.shape[2]):
-                k = order[..., rank]
-                err = np.take_along_axis(errk, k[..., None], axis=-1)[..., 0]
-                need = inv & (err < best) & np.isfinite(err)
-                if not need.any():
-                    break
-                rows, fingers = np.nonzero(need)
-                qs = qk[rows, fingers, k[need]]
-                depth = self._finger_depths(root2W[rows, fingers], qs, fingers)  # (M, 3)
-                cost = err[need] + w.penetration * depth.sum(-1)
-                win = cost < best[need]
-                r, f = rows[win], fingers[win]
-                best[r, f], q[r, f] = cost[win], qs[win]
-                contact[r, f], d_fingers[r, f] = err[need][win], depth[win]
-        if not inv.all():  # idle fingers: the fixed posture that penetrates least
-            rows, fingers = np.nonzero(np.broadcast_to(~inv, (n, 5)))
-            c = self.idle.shape[0]
-            qs = self.idle[:, fingers].transpose(1, 0, 2).reshape(-1, 4)  # (M * C, 4)
-            depth = self._finger_depths(np.repeat(root2W[rows, fingers], c, axis=0), qs,
-                                        np.repeat(fingers, c)).reshape(-1, c, 3)
-            pick = np.argmin(depth.sum(-1), axis=-1)
-            m = np.arange(rows.size)
-            q[rows, fingers] = qs.reshape(-1, c, 4)[m, pick]
-            d_fingers[rows, fingers] = depth[m, pick]
-        palm_W = transform_points(H2W[:, None, None], self.volume.palm_H)  # (N, 4, 2, 3)
-        d_palm = self._depths(palm_W[..., 0, :], palm_W[..., 1, :],
-                              np.broadcast_to(self.volume.radii[:N_PALM], (n, N_PALM)))
-        overlap = self._self_overlap(flat_pose, q)
-        total = (contact.sum(-1) + w.penetration * (d_fingers.sum((-1, -2)) + d_palm.sum(-1))
-                 + w.self_penetration * overlap.sum(-1))
-        by_part = np.concatenate([d_palm.max(-1, keepdims=True), d_fingers.reshape(n, 15)], -1)
+        flat = pose.reshape(-1, 6)
+        parts = [self._chunk(flat[i:i + CHUNK]) for i in range(0, len(flat), CHUNK)] or [
+            self._chunk(flat)]
+        joined = [np.concatenate(x) if len(parts) > 1 else x[0] for x in zip(*parts, strict=True)]
+        total, contact, q, by_part, overlap = joined
         return Evaluation(total.reshape(lead), contact.reshape(lead + (5,)),
                           q.reshape(lead + (5, 4)), by_part.reshape(lead + (len(PART_NAMES),)),
                           overlap.reshape(lead + overlap.shape[-1:]))
 
-    def _depths(self, a: Array, b: Array, radius: Array) -> Array:
-        """Capsule depths into the object, (...,) from ends (..., 3): capsules whose segment
-        midpoint is farther than half their length plus their radius from the surface cannot
-        touch it (the signed distance is 1-Lipschitz) and skip the exact query."""
-        shape = radius.shape
-        a, b, r = a.reshape(-1, 3), b.reshape(-1, 3), radius.reshape(-1)
-        half = 0.5 * np.sqrt(np.sum((b - a) ** 2, -1))
-        near = self.object.signed_distance_unchecked(0.5 * (a + b)) < half + r
-        out = np.zeros(r.shape)
-        if near.any():
-            out[near] = self.object.capsule_penetration_unchecked(a[near], b[near], r[near])
-        return out.reshape(shape)
+    def _chunk(self, pose: Array) -> tuple[Array, ...]:
+        """:meth:`details` of poses (n, 6): E, contact errors, q, depths by part, overlaps."""
+        n = pose.shape[0]
+        H2W = transform_from_pose(pose)  # (n, 4, 4)
+        targets = world_to_root_points(self.hand.root2hand, H2W, self.pad_targets)
+        qk, errk = proposals(self.ik, self.hand, targets)  # (n, 5, K, 4), (n, 5, K)
+        frames, palm = self._frames_in_object(H2W)
+        w = self.weights
+        q = np.empty((n, 5, 4))
+        q[:] = self.idle[0]
+        contact = np.zeros((n, 5))
+        depth = np.zeros((n, 5, 3))
+        inv = self.involved
+        if inv.any():
+            self._choose_experts(frames, qk, errk, q, contact, depth)
+        if not inv.all():  # idle fingers: the fixed posture that penetrates least
+            rows, fingers = np.nonzero(np.broadcast_to(~inv, (n, 5)))
+            c = self.idle.shape[0]
+            qs = self.idle[:, fingers].transpose(1, 0, 2).reshape(-1, 4)  # (M * C, 4)
+            d = self._finger_depths(np.take(frames, np.repeat(rows * 5 + fingers, c), axis=2),
+                                    qs, np.repeat(fingers, c)).reshape(-1, c, 3)
+            pick = np.argmin(d.sum(-1), axis=-1)
+            m = np.arange(rows.size)
+            q[rows, fingers] = qs.reshape(-1, c, 4)[m, pick]
+            depth[rows, fingers] = d[m, pick]
+        d_palm = self.object.capsule_depths_local(
+            palm[0].reshape(3, -1), palm[1].reshape(3, -1),
+            np.broadcast_to(self.volume.radii[:N_PALM, None], (N_PALM, n)).reshape(-1),
+        ).reshape(N_PALM, n)
+        overlap = self.overlap(q)
+        total = (contact.sum(-1) + w.penetration * (depth.sum((-1, -2)) + d_palm.sum(0))
+                 + w.self_penetration * overlap.sum(-1))
+        by_part = np.concatenate([d_palm.max(0)[:, None], depth.reshape(n, 15)], -1)
+        return total, contact, q, by_part, overlap
 
-    def _finger_depths(self, root2W: Array, q: Array, fingers: NDArray[np.int64]) -> Array:
-        """Depths of the three segment capsules of finger postures ``q`` (M, 4) of fingers
-        ``fingers`` (M,), their root frames ``root2W`` (M, 4, 4): shape (M, 3)."""
-        lengths = self.hand.segment_lengths[fingers][:, None]  # (M, 1, 3)
-        pts = transform_points(root2W[:, None], chain_points(q[:, None], lengths)[:, 0])
-        radii = self.volume.segment_radii[fingers]
-        return self._depths(pts[:, :3], pts[:, 1:], radii)
+    def _frames_in_object(self, H2W: Array) -> tuple[Array, Array]:
+        """Each finger's root frame in the object's frame O, composed once: (4, 3, n * 5), the
+        axes x, y, z and the origin (coordinate rows, (pose, finger) flattened); and the palm
+        capsules in O, (2, 3, 4, n): starts and b - a."""
+        obj = self.object.pose
+        R_O, t_O = obj.rotation, obj.position_m
+        R = np.einsum("ji,njk->nik", R_O, H2W[:, :3, :3])  # H2O rotation, (n, 3, 3)
+        t = (H2W[:, :3, 3] - t_O) @ R_O  # (n, 3)
+        root = self.hand.root2hand
+        cols = np.concatenate([root[:, :3, 0].T, root[:, :3, 1].T, root[:, :3, 2].T,
+                               root[:, :3, 3].T], axis=1)  # (3, 20): x, y, z, o of each root
+        frames = np.matmul(R, cols)  # (n, 3, 20)
+        frames[:, :, 15:] += t[:, :, None]
+        frames = np.ascontiguousarray(frames.reshape(-1, 3, 4, 5).transpose(2, 1, 0, 3))
+        ends = self.volume.palm_H  # (4, 2, 3)
+        start = np.einsum("nij,pj->inp", R, ends[:, 0]) + t.T[:, :, None]
+        u = np.einsum("nij,pj->inp", R, ends[:, 1] - ends[:, 0])
+        palm = np.stack([start, u]).transpose(0, 1, 3, 2)  # (2, 3, 4, n)
+        return frames.reshape(4, 3, -1), np.ascontiguousarray(palm)
 
-    def _self_overlap(self, pose: Array, q: Array) -> Array:
-        """Overlap of every self-penetration pair (N, P); pairs whose capsules' bounding
-        spheres are apart are 0 without the exact segment distance."""
-        v = self.volume
-        ends = v.capsules_world(pose, q)  # (N, 19, 2, 3)
-        centre = ends.mean(-2)
-        reach = 0.5 * np.sqrt(np.sum((ends[..., 1, :] - ends[..., 0, :]) ** 2, -1)) + v.radii
-        i, j = v.pairs[:, 0], v.pairs[:, 1]
-        gap = np.sqrt(np.sum((centre[:, i] - centre[:, j]) ** 2, -1)) - reach[:, i] - reach[:, j]
-        out = np.zeros(gap.shape)
-        close = gap < 0
-        if close.any():
-            nn, pp = np.nonzero(close)
-            a, b = ends[nn, i[pp]], ends[nn, j[pp]]
-            d = segment_distance(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
-            out[nn, pp] = np.maximum(0.0, v.radii[i[pp]] + v.radii[j[pp]] - d)
-        return out
+    def _choose_experts(self, frames: Array, qk: Array, errk: Array, q: Array, contact: Array,
+                        depth: Array) -> None:
+        """The collision-aware expert choice (see :meth:`details`): fills q, contact and
+        depth (n, 5, ...) of the involved fingers in place."""
+        n, _, K = errk.shape
+        w_pen = self.weights.penetration
+        inv = np.broadcast_to(self.involved, (n, 5))
+        order = np.argsort(errk, axis=-1)  # (n, 5, K), ties: the lower expert first
+        err_sorted = np.take_along_axis(errk, order, axis=-1)
+        # 1. the closest expert of every involved finger
+        cell = np.flatnonzero(inv & np.isfinite(err_sorted[..., 0]))  # (pose * 5 + finger)
+        fingers = cell % 5
+        k0 = order.reshape(-1, K)[cell, 0]
+        qs = qk.reshape(-1, K, 4)[cell, k0]
+        d = self._finger_depths(frames if cell.size == frames.shape[2] else
+                                np.take(frames, cell, axis=2), qs, fingers)
+        err = err_sorted.reshape(-1, K)[cell, 0]
+        best = err + w_pen * d.sum(-1)
+        q.reshape(-1, 4)[cell] = qs
+        contact.reshape(-1)[cell] = err
+        depth.reshape(-1, 3)[cell] = d
+        if K == 1:
+            return
+        # 2. every other expert that can still win: its contact error below the best cost
+        rest = err_sorted.reshape(-1, K)[cell, 1:]  # (M, K - 1), inf for unused slots
+        row, rank = np.nonzero(rest < best[:, None])
+        if row.size == 0:
+            return
+        c2 = cell[row]
+        k = order.reshape(-1, K)[c2, rank + 1]
+        qs2 = qk.reshape(-1, K, 4)[c2, k]
+        d2 = self._finger_depths(np.take(frames, c2, axis=2), qs2, c2 % 5)
+        cost = np.full(rest.shape, np.inf)
+        cost[row, rank] = rest[row, rank] + w_pen * d2.sum(-1)
+        slot = np.full(rest.shape, -1)
+        slot[row, rank] = np.arange(row.size)
+        pick = np.full(len(cell), -1)
+        for r in range(K - 1):  # in increasing contact error: the first least cost wins
+            win = cost[:, r] < best
+            best = np.where(win, cost[:, r], best)
+            pick = np.where(win, slot[:, r], pick)
+        won = np.flatnonzero(pick >= 0)
+        j = pick[won]
+        q.reshape(-1, 4)[cell[won]] = qs2[j]
+        contact.reshape(-1)[cell[won]] = rest[row[j], rank[j]]
+        depth.reshape(-1, 3)[cell[won]] = d2[j]
+
+    def _finger_depths(self, f: Array, q: Array, fingers: Index) -> Array:
+        """Depths (M, 3) of the three segment capsules of finger postures ``q`` (M, 4) of
+        fingers ``fingers`` (M,) whose root frames in O are ``f`` (4, 3, M) (as
+        :meth:`_frames_in_object`).
+
+        The chain in its root frame is ``(rho cos q1, rho sin q1, -h)``, so segment k runs
+        along ``l_k (cos a_k axis - sin a_k z)`` (``axis = cos q1 x + sin q1 y``, a_k the
+        segment's flexion angle), all in O from the root frame's columns."""
+        m = len(q)
+        qt = np.ascontiguousarray(q.T)  # (4, M)
+        angle = np.empty((4, m))
+        angle[0] = qt[0]
+        angle[1] = qt[1]
+        np.add(angle[1], qt[2], out=angle[2])
+        np.add(angle[2], qt[3], out=angle[3])
+        a32 = angle.astype(np.float32)  # float32 trig: 10-20x faster, 1e-8 m on a finger
+        cos, sin = np.cos(a32).astype(float), np.sin(a32).astype(float)
+        axis = cos[0] * f[0] + sin[0] * f[1]  # (3, M)
+        lengths = self.hand.segment_lengths.T[:, fingers]  # (3, M)
+        seg = (lengths * cos[1:])[:, None] * axis - (lengths * sin[1:])[:, None] * f[2]
+        start = np.empty((3, 3, m))  # (coordinate, segment, posture)
+        start[:, 0] = f[3]
+        np.add(f[3], seg[0], out=start[:, 1])
+        np.add(start[:, 1], seg[1], out=start[:, 2])
+        radii = self.volume.segment_radii.T[:, fingers]  # (3, M)
+        d = self.object.capsule_depths_local(start.reshape(3, -1),
+                                             seg.transpose(1, 0, 2).reshape(3, -1),
+                                             radii.reshape(-1))
+        return d.reshape(3, m).T

@@ -13,7 +13,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import trimesh
@@ -125,6 +125,8 @@ class MeshObject(SolidBase):
     grid: SDFGrid = field(repr=False)
     pose: Pose = field(default_factory=Pose)
     from_cache: bool = field(default=False, repr=False)
+    #: The midpoint test's margin covers the grid's error twice.
+    prune_margin_m: ClassVar[float] = PRUNE_MARGIN_M
 
     def __post_init__(self) -> None:
         if not isinstance(self.pose, Pose):
@@ -180,17 +182,13 @@ class MeshObject(SolidBase):
         d, n = self.grid.distance_normal(p)
         return p - d[..., None] * n
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        """Capsules whose midpoint is farther than ``radius + L/2 + PRUNE_MARGIN_M`` from the
-        surface cannot touch it (the distance is 1-Lipschitz; the margin covers the grid's
-        error twice) and are answered ``inf`` from one query; the rest by :func:`min_sampled`."""
-        half = 0.5 * np.sqrt(np.einsum("ij,ij->i", b - a, b - a))
-        near = self.grid.distance(0.5 * (a + b)) - half - PRUNE_MARGIN_M < radius
-        out = np.full(len(a), np.inf)
-        if near.any():
-            out[near] = min_sampled(self.grid.distance_gradient, a[near], b[near],
-                                    CAPSULE_SAMPLES, CAPSULE_STEPS)
-        return out
+    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
+        return self.grid.distance_xyz(x, y, z)
+
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        """:func:`min_sampled` on the grid's interpolant and its gradient (the midpoint test of
+        :meth:`capsule_depths_local` has already dropped the capsules that cannot touch)."""
+        return min_sampled(self.grid.distance_slope_xyz, a, u, CAPSULE_SAMPLES, CAPSULE_STEPS)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return self._bound  # type: ignore[attr-defined]

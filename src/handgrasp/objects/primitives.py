@@ -11,7 +11,8 @@ These are exact everywhere, edges and corners included: outside, the closest poi
 clamp of p onto the solid and the normal points from it to p; inside, the closest point is on
 the nearest face (ties: the first axis, x before y before z; the side wall before the caps).
 Capsule penetration is exact for the sphere (segment to centre distance) and uses the convex
-tangent steps of :mod:`.segments` for the box and the cylinder (6 queries per capsule).
+tangent steps of :mod:`.segments` for the box and the cylinder (within 0.001 mm of the exact
+minimum; the two ends and on average a fraction of a step per capsule near a grasp).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from numpy.typing import NDArray
 
 from ..util.validation import InputError, as_float_array, positive_float
 from .frame import Pose
-from .segments import min_convex, point_segment_distance
+from .segments import min_convex, origin_segment_distance
 from .shape import SolidBase
 
 Array = NDArray[np.float64]
@@ -80,12 +81,33 @@ class Box(SolidBase):
     # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops.
     def _sdf_local(self, p: Array) -> Array:
         q = p.reshape(-1, 3)
-        ex, ey, ez = self.half
-        qx, qy, qz = np.abs(q[:, 0]) - ex, np.abs(q[:, 1]) - ey, np.abs(q[:, 2]) - ez
+        return self._sdf_xyz(q[:, 0], q[:, 1], q[:, 2]).reshape(p.shape[:-1])
+
+    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
+        ex, ey, ez = (0.5 * self.size_m).tolist()
+        qx, qy, qz = np.abs(x) - ex, np.abs(y) - ey, np.abs(z) - ez
         ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-        d = np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
+        return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
             np.maximum(qx, np.maximum(qy, qz)), 0.0)
-        return d.reshape(p.shape[:-1])
+
+    def _sdf_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
+                       uz: Array) -> tuple[Array, Array]:
+        """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
+        dotted with u), without forming the normal and without selections by mask."""
+        ex, ey, ez = (0.5 * self.size_m).tolist()
+        qx, qy, qz = np.abs(x) - ex, np.abs(y) - ey, np.abs(z) - ez
+        ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+        out = np.sqrt(ox * ox + oy * oy + oz * oz)
+        d = out + np.minimum(np.maximum(qx, np.maximum(qy, qz)), 0.0)
+        # u along each axis's outward direction sign(p_k) (+ on a symmetry plane)
+        vx, vy, vz = np.copysign(ux, x * ux), np.copysign(uy, y * uy), np.copysign(uz, z * uz)
+        face_x = (qx >= qy) & (qx >= qz)  # inside: the nearest face (first axis on ties)
+        face_y = ~face_x & (qy >= qz)
+        face_z = ~(face_x | face_y)
+        inside = out == 0.0
+        s = (ox * vx + oy * vy + oz * vz) / np.maximum(out, 1e-300) + inside * (
+            face_x * vx + face_y * vy + face_z * vz)
+        return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         q = p.reshape(-1, 3)
@@ -113,8 +135,8 @@ class Box(SolidBase):
         on_face = np.where(face, _sign(p) * e, p)
         return np.where(inside, on_face, np.clip(p, -e, e))
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_normal_local, a, b)
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        return min_convex(self._sdf_slope_xyz, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(np.linalg.norm(self.half))
@@ -166,14 +188,35 @@ class Cylinder(SolidBase):
         rho, radial = self._radial(p)
         return rho - self.radius_m, np.abs(p[..., 2]) - 0.5 * self.height_m, radial
 
-    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops.
+    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops
+    # (and sqrt(x² + y²), not hypot: NumPy's hypot is 5-10x slower than the three ops).
     def _sdf_local(self, p: Array) -> Array:
         q = p.reshape(-1, 3)
-        qr = np.hypot(q[:, 0], q[:, 1]) - self.radius_m
-        qz = np.abs(q[:, 2]) - 0.5 * self.height_m
-        d = np.hypot(np.maximum(qr, 0.0), np.maximum(qz, 0.0)) + np.minimum(
-            np.maximum(qr, qz), 0.0)
-        return d.reshape(p.shape[:-1])
+        return self._sdf_xyz(q[:, 0], q[:, 1], q[:, 2]).reshape(p.shape[:-1])
+
+    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
+        qr = np.sqrt(x * x + y * y) - self.radius_m
+        qz = np.abs(z) - 0.5 * self.height_m
+        rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
+        return np.sqrt(rp * rp + zp * zp) + np.minimum(np.maximum(qr, qz), 0.0)
+
+    def _sdf_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
+                       uz: Array) -> tuple[Array, Array]:
+        """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
+        dotted with u; on the axis the radial part is 0, a subgradient of the distance from
+        the axis), without forming the normal and without selections by mask."""
+        rho = np.sqrt(x * x + y * y)
+        qr, qz = rho - self.radius_m, np.abs(z) - 0.5 * self.height_m
+        rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
+        out = np.sqrt(rp * rp + zp * zp)
+        d = out + np.minimum(np.maximum(qr, qz), 0.0)
+        s_radial = (x * ux + y * uy) / np.maximum(rho, 1e-300)
+        s_axial = np.copysign(uz, z * uz)
+        wall = qr >= qz  # inside: the side wall is nearer (it wins ties)
+        inside = out == 0.0
+        s = (rp * s_radial + zp * s_axial) / np.maximum(out, 1e-300) + inside * (
+            wall * s_radial + ~wall * s_axial)
+        return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         q = p.reshape(-1, 3)
@@ -210,8 +253,8 @@ class Cylinder(SolidBase):
         inside_c = np.where((qr >= qz)[..., None], wall, cap)
         return np.where(inside, inside_c, outside_c)
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_normal_local, a, b)
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        return min_convex(self._sdf_slope_xyz, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(math.hypot(self.radius_m, 0.5 * self.height_m))
@@ -258,15 +301,18 @@ class Sphere(SolidBase):
     def _sdf_local(self, p: Array) -> Array:
         return np.sqrt(np.sum(p * p, axis=-1)) - self.radius_m
 
+    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
+        return np.sqrt(x * x + y * y + z * z) - self.radius_m
+
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         return self._sdf_local(p), _unit_or(p, np.array([0.0, 0.0, 1.0]))
 
     def _closest_local(self, p: Array) -> Array:
         return self.radius_m * self._sdf_normal_local(p)[1]
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
         """Exact: the segment's distance to the centre minus the radius."""
-        return point_segment_distance(np.zeros(3), a, b) - self.radius_m
+        return origin_segment_distance(a, u) - self.radius_m
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), self.radius_m

@@ -156,24 +156,57 @@ class SDFGrid:
             d[outside], g[outside] = self._outside(q[outside])
         return d.reshape(p.shape[:-1]), g.reshape(p.shape)
 
+    def distance_xyz(self, x: Array, y: Array, z: Array) -> Array:
+        """:meth:`distance` at points given by coordinate rows (N,) (the capsule search's
+        layout)."""
+        d, _, outside = self._trilinear(x, y, z, False)
+        if outside.any():
+            k = np.flatnonzero(outside)
+            d[k] = self._outside(np.stack([x[k], y[k], z[k]], -1))[0]
+        return d
+
+    def distance_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
+                           uz: Array) -> tuple[Array, Array]:
+        """Interpolated signed distance and the slope along u of the interpolant (the
+        gradient of :meth:`distance_gradient` dotted with u), at points and directions given
+        by coordinate rows (N,)."""
+        d, (gx, gy, gz), outside = self._trilinear(x, y, z, True)
+        s = (gx * ux + gy * uy + gz * uz) * (1.0 / self.spacing)
+        if outside.any():
+            k = np.flatnonzero(outside)
+            d[k], n = self._outside(np.stack([x[k], y[k], z[k]], -1))
+            s[k] = n[:, 0] * ux[k] + n[:, 1] * uy[k] + n[:, 2] * uz[k]
+        return d, s
+
     def _interpolate(self, q: Array, normal: bool,
                      unit: bool = True) -> tuple[Array, Array, NDArray[np.bool_]]:
         """Trilinear value (N,), its gradient (N, 3) (normalised if ``unit``; empty unless
         ``normal``), and whether each point (N, 3) lies outside the box (then the value is the
-        nearest box point's).
+        nearest box point's)."""
+        d, g, outside = self._trilinear(q[:, 0], q[:, 1], q[:, 2], normal)
+        if not normal:
+            return d, np.empty((0, 3)), outside
+        grad = np.stack(g, axis=-1)
+        return d, (_unit(grad) if unit else grad * (1.0 / self.spacing)), outside
+
+    def _trilinear(self, x: Array, y: Array, z: Array,
+                   gradient: bool) -> tuple[Array, tuple[Array, ...], NDArray[np.bool_]]:
+        """Trilinear value (N,) at points given by coordinate rows, the gradient's rows in
+        grid units (times the spacing; empty unless ``gradient``), and whether each point lies
+        outside the box (then the value is the nearest box point's).
 
         Written per axis on 1-d arrays with the 8 corners as rows: about 0.12 us a point for
-        the value and 0.15 us with the normal (the gather of the corners dominates)."""
+        the value and 0.15 us with the gradient (the gather of the corners dominates)."""
         inv = 1.0 / self.spacing
-        outside = np.zeros(len(q), dtype=bool)
-        index = np.zeros(len(q), dtype=np.intp)
+        outside = np.zeros(len(x), dtype=bool)
+        index = np.zeros(len(x), dtype=np.intp)
         frac = []
-        for k in range(3):
-            x = (q[:, k] - self.origin[k]) * inv
-            xc = np.clip(x, 0.0, self._top[k])
-            outside |= x != xc
-            i = np.minimum(xc.astype(np.intp), self._top[k] - 1)
-            frac.append(xc - i)
+        for k, c in enumerate((x, y, z)):
+            g = (c - self.origin[k]) * inv
+            gc = np.clip(g, 0.0, self._top[k])
+            outside |= g != gc
+            i = np.minimum(gc.astype(np.intp), self._top[k] - 1)
+            frac.append(gc - i)
             index += i * self._strides[k]
         v = self._flat[index + self._offsets]  # (8, N)
         fx, fy, fz = frac
@@ -183,15 +216,12 @@ class SDFGrid:
         gy = 1.0 - fy
         b0, b1 = a00 * gy + a01 * fy, a10 * gy + a11 * fy
         d = b0 + fx * (b1 - b0)
-        if not normal:
-            return d, np.empty((0, 3)), outside
+        if not gradient:
+            return d, (), outside
         gx = 1.0 - fx
-        grad = np.empty((len(q), 3))
-        grad[:, 0] = b1 - b0
-        grad[:, 1] = gx * (a01 - a00) + fx * (a11 - a10)
-        grad[:, 2] = (gx * gy * (v[1] - v[0]) + gx * fy * (v[3] - v[2])
-                      + fx * gy * (v[5] - v[4]) + fx * fy * (v[7] - v[6]))
-        return d, (_unit(grad) if unit else grad * inv), outside
+        return d, (b1 - b0, gx * (a01 - a00) + fx * (a11 - a10),
+                   gx * gy * (v[1] - v[0]) + gx * fy * (v[3] - v[2])
+                   + fx * gy * (v[5] - v[4]) + fx * fy * (v[7] - v[6])), outside
 
     def _outside(self, p: Array) -> tuple[Array, Array]:
         """Distance and normal from the closest point found at the box's nearest point."""

@@ -6,12 +6,14 @@ them into the public W-frame queries, validates the input of the public ones onc
 ``*_unchecked`` variants for callers (the grasp search) that pass arrays already checked:
 finite float arrays of the right shapes. Passing anything else to them is undefined.
 
-The capsule query is the hot path of the grasp search; its algorithm is in :mod:`.segments`.
+The capsule query is the hot path of the grasp search: :meth:`SolidBase.capsule_depths_local`
+takes capsules already in the object's frame, coordinate-major; its algorithm is in
+:mod:`.segments`.
 """
 
 from __future__ import annotations
 
-from typing import Any, Protocol, runtime_checkable
+from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 import trimesh
@@ -19,7 +21,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..util.validation import InputError, as_float_array, positive_int
 from .frame import Pose
-from .segments import point_segment_distance
 
 
 @runtime_checkable
@@ -46,6 +47,9 @@ class Shape(Protocol):
     def capsule_penetration_unchecked(self, a: NDArray[np.float64], b: NDArray[np.float64],
                                       radius: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
+    def capsule_depths_local(self, a: NDArray[np.float64], u: NDArray[np.float64],
+                             radius: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
     def surface_mesh(self) -> trimesh.Trimesh: ...
 
     def bounding_sphere(self) -> tuple[NDArray[np.float64], float]: ...
@@ -60,13 +64,16 @@ class SolidBase:
     """W-frame queries of a shape from its local (frame O) methods.
 
     Subclasses are frozen dataclasses with a ``pose`` field and define ``_sdf_local``,
-    ``_sdf_normal_local`` (signed distance and unit outward normal at the closest surface
-    point), ``_closest_local``, ``_min_sdf_on_segments_local`` (the capsule core),
-    ``_bounding_local``,
-    ``_mesh_local``, ``_sample_local``, ``_spec`` and ``volume_m3``.
+    ``_sdf_xyz`` (the same on coordinate rows), ``_sdf_normal_local`` (signed distance and
+    unit outward normal at the closest surface point), ``_closest_local``,
+    ``_min_sdf_segments`` (the capsule core), ``_bounding_local``, ``_mesh_local``,
+    ``_sample_local``, ``_spec`` and ``volume_m3``.
     """
 
     pose: Pose
+    #: Added to the midpoint test of :meth:`capsule_depths_local` (0 for exact distances; a
+    #: mesh's interpolated distance adds its error).
+    prune_margin_m: ClassVar[float] = 0.0
 
     # --- public, validated -------------------------------------------------------------------
     def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:
@@ -135,22 +142,41 @@ class SolidBase:
     def capsule_penetration_unchecked(self, a: NDArray[np.float64], b: NDArray[np.float64],
                                       radius: NDArray[np.float64]) -> NDArray[np.float64]:
         """:meth:`capsule_penetration` without input checks (trusted: finite float arrays
-        (..., 3), (..., 3), (...) that broadcast, radius >= 0).
-
-        Capsules whose segment stays farther than ``radius`` from the bounding sphere are
-        answered 0 without querying the shape."""
+        (..., 3), (..., 3), (...) that broadcast, radius >= 0); see :meth:`capsule_depths_local`
+        for the algorithm."""
         shape = np.broadcast_shapes(a.shape[:-1], b.shape[:-1], np.shape(radius))
         a_O = np.broadcast_to(self.pose.to_local(a), shape + (3,)).reshape(-1, 3)
         b_O = np.broadcast_to(self.pose.to_local(b), shape + (3,)).reshape(-1, 3)
-        r = np.broadcast_to(radius, shape).reshape(-1)
-        centre, bound = self._bounding_local()
-        near = point_segment_distance(centre, a_O, b_O) - bound < r
-        min_sdf = np.full(r.shape, np.inf)
-        if near.all():
-            min_sdf = self._min_sdf_on_segments_local(a_O, b_O, r)
-        elif near.any():
-            min_sdf[near] = self._min_sdf_on_segments_local(a_O[near], b_O[near], r[near])
-        return np.maximum(r - min_sdf, 0.0).reshape(shape)
+        r = np.ascontiguousarray(np.broadcast_to(radius, shape).reshape(-1), dtype=float)
+        return self.capsule_depths_local(np.ascontiguousarray(a_O.T),
+                                         np.ascontiguousarray((b_O - a_O).T), r).reshape(shape)
+
+    def capsule_depths_local(self, a: NDArray[np.float64], u: NDArray[np.float64],
+                             radius: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Depths of capsules ``a + t u`` (t in [0, 1]) swept by ``radius``, in the object's
+        frame O, coordinate-major: the hot path of the grasp search (trusted: finite float
+        arrays (3, N), (3, N), (N,), radius >= 0).
+
+        Capsules that cannot touch are answered 0 from one signed distance, at the segment's
+        midpoint: the signed distance is 1-Lipschitz, so a capsule whose midpoint is farther
+        than half its length plus its radius plus :attr:`prune_margin_m` from the surface is
+        clear. The rest go to the shape's exact segment query (:mod:`.segments`).
+
+        Returns
+        -------
+        depth : array, shape (N,), metres, >= 0
+        """
+        ux, uy, uz = u
+        half = 0.5 * np.sqrt(ux * ux + uy * uy + uz * uz)
+        mid = self._sdf_xyz(a[0] + 0.5 * ux, a[1] + 0.5 * uy, a[2] + 0.5 * uz)
+        near = np.flatnonzero(mid - half - self.prune_margin_m < radius)
+        out = np.zeros(radius.shape)
+        if near.size == radius.size:
+            return np.maximum(radius - self._min_sdf_segments(a, u, radius), 0.0)
+        if near.size:
+            r = radius[near]
+            out[near] = np.maximum(r - self._min_sdf_segments(a[:, near], u[:, near], r), 0.0)
+        return out
 
     # --- geometry for drawing, export and sampling ----------------------------------------
     def surface_mesh(self) -> trimesh.Trimesh:
@@ -194,10 +220,16 @@ class SolidBase:
     def _closest_local(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         raise NotImplementedError
 
-    def _min_sdf_on_segments_local(self, a: NDArray[np.float64], b: NDArray[np.float64],
-                                   radius: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Least signed distance along each segment (N,); where it is at least ``radius`` any
-        value >= ``radius`` may come back (the capsule does not touch)."""
+    def _sdf_xyz(self, x: NDArray[np.float64], y: NDArray[np.float64],
+                 z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed distance at points given by coordinate rows (N,) in O."""
+        raise NotImplementedError
+
+    def _min_sdf_segments(self, a: NDArray[np.float64], u: NDArray[np.float64],
+                          radius: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Least signed distance along each segment ``a + t u``, coordinate-major (3, N) ->
+        (N,); where it is at least ``radius`` any value >= ``radius`` may come back (the
+        capsule does not touch)."""
         raise NotImplementedError
 
     def _bounding_local(self) -> tuple[NDArray[np.float64], float]:

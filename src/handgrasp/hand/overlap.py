@@ -1,0 +1,211 @@
+"""Self-penetration of many postures at once, culled: the grasp search's hot path.
+
+:meth:`~handgrasp.hand.volume.HandVolume.self_penetration` measures every capsule pair of
+:attr:`~handgrasp.hand.volume.HandVolume.pairs` exactly (the reference). :class:`SelfOverlap`
+gives the same numbers from joint angles while measuring only the pairs that can meet:
+
+1. *Finger planes.* Every finger chain, the thumb's included, lies in one plane through its
+   root (the abduction turns it about the root's z axis, the flexions bend it within the
+   plane), so its capsules lie in the slab of half-width their radius about that plane. A
+   capsule of another finger whose two ends lie on the same side of the plane, farther than
+   the two radii, cannot meet them; a pair of capsules of two fingers is dropped when either
+   lies so beyond the other's plane.
+2. *The palm's boxes.* A finger capsule whose two ends lie beyond the same face of a palm
+   capsule's bounding box (in the hand frame H, grown by both radii) cannot meet it.
+3. The pairs left (on grasps near the built-in objects' reference postures, about 12 of the
+   130 a posture) get the exact segment distance (:func:`segment_distance_xyz`).
+
+Self-penetration does not depend on the hand pose: everything works in H. Arrays are
+coordinate-major (rows of postures), so each step is a NumPy call on contiguous rows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .volume import N_PALM, HandVolume
+
+Array = NDArray[np.float64]
+Rows = tuple[Array, Array, Array]
+#: Added to every margin of the culling tests, which run in float32 (their rounding on a hand
+#: is about 1e-8 m): a pair is dropped only when it is apart by more than this, metres.
+CULL_SLACK_M = 1e-6
+
+
+def segment_distance_xyz(p0: Rows, d1: Rows, q0: Rows, d2: Rows) -> Array:
+    """Shortest distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1]) of
+    positive length, given as coordinate rows (N,) each: the clamped closed form of Ericson
+    (2005, *Real-Time Collision Detection* §5.1.9), as
+    :func:`~handgrasp.hand.volume.segment_distance`, with selections written as arithmetic."""
+    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
+    ax, ay, az = d1
+    bx, by, bz = d2
+    a = ax * ax + ay * ay + az * az
+    e = bx * bx + by * by + bz * bz
+    f = bx * rx + by * ry + bz * rz
+    c = ax * rx + ay * ry + az * rz
+    b = ax * bx + ay * by + az * bz
+    denom = a * e - b * b
+    skew = denom > 1e-18 * a * e  # else parallel: start from s = 0
+    s = np.minimum(np.maximum((b * f - c * e) / np.maximum(denom, 1e-300), 0.0), 1.0) * skew
+    t = (b * s + f) / e
+    # t outside [0, 1]: clamp it and take the s closest to that end of the other segment
+    s_lo = np.minimum(np.maximum(-c / a, 0.0), 1.0)
+    s_hi = np.minimum(np.maximum((b - c) / a, 0.0), 1.0)
+    below, above = t < 0.0, t > 1.0
+    s = s + below * (s_lo - s) + above * (s_hi - s)
+    t = np.minimum(np.maximum(t, 0.0), 1.0)
+    dx = rx + s * ax - t * bx
+    dy = ry + s * ay - t * by
+    dz = rz + s * az - t * bz
+    return np.sqrt(dx * dx + dy * dy + dz * dz)
+
+
+@dataclass(frozen=True, eq=False)
+class SelfOverlap:
+    """The culled self-penetration of one hand's volume (see the module notes).
+
+    Call it with joint angles (N, 5, 4) (trusted: finite); it returns the overlap of every
+    pair of :attr:`HandVolume.pairs`, (N, P) metres, as
+    ``volume.self_penetration(volume.capsules_world(pose, q))`` does for any pose.
+    """
+
+    volume: HandVolume
+    tables: dict = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        v, hand = self.volume, self.volume.hand
+        pairs, radii = v.pairs, v.radii
+        fingers = pairs[:, 0] >= N_PALM
+        both = fingers & (pairs[:, 1] >= N_PALM)
+        fi, ki = np.divmod(pairs[:, 0] - N_PALM, 3)
+        fj, kj = np.divmod(np.maximum(pairs[:, 1] - N_PALM, 0), 3)
+        if not np.all(fingers) or np.any(both & (fi == fj)):
+            raise ValueError("self-penetration pairs must start with a finger capsule and "
+                             "pair capsules of different fingers")
+        ff = np.flatnonzero(both)
+        fp = np.flatnonzero(~both)
+        margin = radii[pairs].sum(-1)
+        palm = v.palm_H  # (4, 2, 3)
+        R = hand.root2hand[:, :3, :3]
+        seg_r = radii[N_PALM:].reshape(5, 3)
+        f32 = np.float32
+        t = {
+            "ff": ff, "fp": fp,
+            # rows of the (plane of finger f, capsule k of finger g) table for each pair: its
+            # second capsule beyond the first's finger plane, and its first beyond the second's
+            "row_j": (fi[ff] * 5 + fj[ff]) * 3 + kj[ff],
+            "row_i": (fj[ff] * 5 + fi[ff]) * 3 + ki[ff],
+            "r_i": radii[pairs[ff, 0]].astype(f32)[:, None] + CULL_SLACK_M,
+            "r_j": radii[pairs[ff, 1]].astype(f32)[:, None] + CULL_SLACK_M,
+            "seg_r": np.broadcast_to(seg_r[None, :, :, None], (5, 5, 3, 1)).reshape(75, 1)
+            .astype(f32),
+            "seg_fp": fi[fp] * 3 + ki[fp],
+            "palm_lo": (palm.min(1)[pairs[fp, 1]] - margin[fp][:, None] - CULL_SLACK_M)
+            .T[:, :, None].astype(f32),
+            "palm_hi": (palm.max(1)[pairs[fp, 1]] + margin[fp][:, None] + CULL_SLACK_M)
+            .T[:, :, None].astype(f32),
+            "root_o": hand.root2hand[:, :3, 3].T[:, :, None, None],  # (3, 5, 1, 1)
+            "root_x": R[:, :, 0].T[:, :, None],  # (3, 5, 1): columns of root2hand
+            "root_y": R[:, :, 1].T[:, :, None],
+            "root_z": R[:, :, 2].T[:, :, None, None],
+            "lengths": hand.segment_lengths.T[:, :, None],  # (3, 5, 1)
+            "palm_ends": palm.transpose(2, 0, 1),  # (3, 4, 2)
+        }
+        object.__setattr__(self, "tables", t)
+
+    def __call__(self, q: Array) -> Array:
+        pts, c1, s1 = self.joints(q)
+        apart, off_palm = self.culled(pts, c1, s1)
+        n = q.shape[0]
+        out = np.zeros((len(self.volume.pairs), n))
+        t = self.tables
+        for rows, mask, palm in ((t["ff"], apart, False), (t["fp"], off_palm, True)):
+            k, j = np.divmod(np.flatnonzero(~mask), n)
+            if k.size:
+                out[rows[k], j] = self._overlap(pts, rows[k], j, palm)
+        return out.T
+
+    def joints(self, q: Array) -> tuple[Array, Array, Array]:
+        """The joints of every finger in H, (3, 5, 4, N) (coordinate, finger, root to tip,
+        posture), and the cosine and sine of each finger's abduction, (5, N), from q (N, 5, 4).
+        """
+        t = self.tables
+        n = q.shape[0]
+        qt = np.ascontiguousarray(q.transpose(2, 1, 0))  # (4, 5, N)
+        c1, s1 = _cos_sin(qt[0])
+        angle = np.empty((3, 5, n))  # flexion angle of each segment
+        angle[0] = qt[1]
+        np.add(angle[0], qt[2], out=angle[1])
+        np.add(angle[1], qt[3], out=angle[2])
+        ca, sa = _cos_sin(angle)
+        lc, ls = t["lengths"] * ca, t["lengths"] * sa
+        rho = np.zeros((5, 4, n))  # distance from the abduction axis and depth of each joint
+        h = np.zeros((5, 4, n))
+        rho[:, 1], h[:, 1] = lc[0], ls[0]
+        for k in (1, 2):
+            np.add(rho[:, k], lc[k], out=rho[:, k + 1])
+            np.add(h[:, k], ls[k], out=h[:, k + 1])
+        axis = c1 * t["root_x"] + s1 * t["root_y"]  # (3, 5, N): the chain's in-plane axis
+        return t["root_o"] + axis[:, :, None] * rho - t["root_z"] * h, c1, s1
+
+    def culled(self, pts: Array, c1: Array, s1: Array) -> tuple[NDArray[np.bool_], ...]:
+        """Which finger-finger pairs (F, N) and which finger-palm pairs (P - F, N) are apart
+        by the tests of steps 1 and 2 (float32, 3x faster here, with :data:`CULL_SLACK_M` for
+        its rounding), from :meth:`joints`."""
+        t = self.tables
+        n = pts.shape[-1]
+        pts32 = pts.astype(np.float32)
+        c1, s1 = c1.astype(np.float32), s1.astype(np.float32)
+        normal = s1 * t["root_x"].astype(np.float32) - c1 * t["root_y"].astype(np.float32)
+        offset = np.einsum("cfn,cf->fn", normal, t["root_o"][:, :, 0, 0].astype(np.float32))
+        # 1. signed distances of every finger's joints to every finger's plane, (5, 5, 4, N);
+        # for each (plane, capsule): how far the capsule's surface stays beyond the plane
+        dist = (normal[0][:, None, None] * pts32[0][None]
+                + normal[1][:, None, None] * pts32[1][None]
+                + normal[2][:, None, None] * pts32[2][None] - offset[:, None, None])
+        beyond = np.maximum(np.minimum(dist[:, :, :3], dist[:, :, 1:]),
+                            -np.maximum(dist[:, :, :3], dist[:, :, 1:])).reshape(75, n)
+        beyond -= t["seg_r"]
+        apart = (beyond[t["row_j"]] > t["r_i"]) | (beyond[t["row_i"]] > t["r_j"])
+        # 2. finger capsules and the palm capsules' boxes, (3, F, N) per coordinate
+        seg_lo = np.minimum(pts32[:, :, :3], pts32[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
+        seg_hi = np.maximum(pts32[:, :, :3], pts32[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
+        off_palm = ((seg_lo > t["palm_hi"]) | (seg_hi < t["palm_lo"])).any(axis=0)
+        return apart, off_palm
+
+    def _overlap(self, pts: Array, pair: NDArray[np.intp], j: NDArray[np.intp],
+                 palm: bool) -> Array:
+        """Overlap of pairs ``pair`` (M,) at postures ``j`` (M,) from the joints (3, 5, 4, N);
+        the pairs' second capsules are all palm capsules or all finger capsules."""
+        v = self.volume
+        n = pts.shape[-1]
+        ci, cj = v.pairs[pair, 0], v.pairs[pair, 1]
+        flat = pts.reshape(3, -1)
+
+        def ends(cap: NDArray[np.intp]) -> tuple[Rows, Rows]:
+            f, k = np.divmod(cap - N_PALM, 3)
+            start = (f * 4 + k) * n + j
+            p0 = tuple(flat[c].take(start) for c in range(3))
+            p1 = tuple(flat[c].take(start + n) for c in range(3))
+            return p0, tuple(y - x for x, y in zip(p0, p1, strict=True))
+
+        a0, da = ends(ci)
+        if palm:
+            ends_palm = self.tables["palm_ends"]
+            b0 = tuple(ends_palm[c, cj, 0] for c in range(3))
+            db = tuple(ends_palm[c, cj, 1] - b0[c] for c in range(3))
+        else:
+            b0, db = ends(cj)
+        d = segment_distance_xyz(a0, da, b0, db)
+        return np.maximum(v.radii[ci] + v.radii[cj] - d, 0.0)
+
+
+def _cos_sin(angle: Array) -> tuple[Array, Array]:
+    """cos and sin in float32 (NumPy's float64 ones are 10-20x slower), back in float64:
+    about 6e-8 rad of rounding, 1e-8 m on a finger."""
+    a = angle.astype(np.float32)
+    return np.cos(a).astype(float), np.sin(a).astype(float)
