@@ -456,6 +456,13 @@ def test_convex_capsule_search_is_within_its_tolerance_of_the_exact_minimum(k):
     assert np.mean(exact > 0) > 0.3
     assert np.all(got <= exact + 1e-12)  # every answer is f at a point of the segment
     assert_close(got, exact, atol=CONVEX_TOL_M + 1e-12, what="depth vs golden section")
+    # the grasp search's float32 rows: the same within float32 rounding (about 1e-7 m)
+    a_O, b_O = shape.pose.to_local(a), shape.pose.to_local(b)
+    got32 = shape.capsule_depths_local(np.ascontiguousarray(a_O.T, np.float32),
+                                       np.ascontiguousarray((b_O - a_O).T, np.float32),
+                                       r.astype(np.float32))
+    assert got32.dtype == np.float32
+    assert_close(got32, exact, atol=CONVEX_TOL_M + 1e-6, what="float32 vs golden section")
 
 
 def test_capsule_penetration_of_the_mug(coarse_mug):
@@ -469,6 +476,15 @@ def test_capsule_penetration_of_the_mug(coarse_mug):
     assert grazing.sum() > 50
     assert np.percentile(err[grazing], 99) <= 0.05e-3 and err[grazing].max() <= 0.2e-3
     assert err.max() <= np.linalg.norm(b - a, axis=1).max() / 16  # a missed dip: L / (2 (S-1))
+    # the grasp search's float32 rows (the grid's float32 values): float32 rounding, but where
+    # it tips the choice of the dip (rare), the method's own error
+    a_O, b_O = mug.pose.to_local(a), mug.pose.to_local(b)
+    got32 = mug.capsule_depths_local(np.ascontiguousarray(a_O.T, np.float32),
+                                     np.ascontiguousarray((b_O - a_O).T, np.float32),
+                                     r.astype(np.float32))
+    diff = np.abs(got32 - got)
+    assert got32.dtype == np.float32 and np.percentile(diff, 99) <= 1e-6
+    assert diff[grazing].max() <= 0.2e-3
 
 
 def test_capsules_far_away_do_not_touch():

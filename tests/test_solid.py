@@ -123,10 +123,11 @@ def test_batched_details_equal_a_loop():
         assert_close(d.depth_by_part[idx], one.depth_by_part, atol=1e-7)
 
 
-def _plain_details(ev, poses):
-    """The evaluation written plainly, one pose, finger and expert at a time, on the public
-    queries (every capsule in W, every self-penetration pair measured): the reference of the
-    batched, culled evaluation."""
+def _plain_costs(ev, poses):
+    """The expert choice written plainly, one pose, finger and expert at a time, on the public
+    queries (every capsule in W): per pose and involved finger, the cost of every proposal
+    (inf for those the choice need not test), and per idle finger the depth of each idle
+    posture. The reference of the batched, culled, float32 evaluation."""
     from handgrasp.hand.kinematics import world_to_root_points
     from handgrasp.hand.rotations import transform_from_pose
     from handgrasp.hcnn.solid import proposals
@@ -134,61 +135,73 @@ def _plain_details(ev, poses):
     vol, obj, w = ev.volume, ev.object, ev.weights
     targets = world_to_root_points(HAND.root2hand, transform_from_pose(poses), ev.pad_targets)
     qk, errk = proposals(ev.ik, HAND, targets)  # one call: the same float32 IK answers
-    out = []
-    for pose, qs, errs in zip(poses, qk, errk, strict=True):
-        q, contact, depth = ev.idle[0].copy(), np.zeros(5), np.zeros((5, 3))
-
-        def finger_depths(f, qf, q=q, pose=pose):
-            trial = q.copy()
-            trial[f] = qf
-            ends = vol.capsules_world(pose, trial)[N_PALM + 3 * f:N_PALM + 3 * f + 3]
-            return obj.capsule_penetration(ends[:, 0], ends[:, 1], vol.radii[N_PALM + 3 * f:][:3])
-
+    cost = np.full(errk.shape, np.inf)
+    idle = np.full(poses.shape[:1] + (5, len(ev.idle)), np.inf)
+    for p, pose in enumerate(poses):
         for f in range(5):
+            def depth(qf, f=f, pose=pose):
+                q = ev.idle[0].copy()
+                q[f] = qf
+                ends = vol.capsules_world(pose, q)[N_PALM + 3 * f:N_PALM + 3 * f + 3]
+                return obj.capsule_penetration(ends[:, 0], ends[:, 1],
+                                               vol.radii[N_PALM + 3 * f:][:3]).sum()
+
             if ev.involved[f]:
-                best = np.inf
-                for k in np.argsort(errs[f], kind="stable"):
-                    if np.isfinite(errs[f, k]) and errs[f, k] < best:
-                        d = finger_depths(f, qs[f, k])
-                        cost = errs[f, k] + w.penetration * d.sum()
-                        if cost < best:
-                            best, q[f], contact[f], depth[f] = cost, qs[f, k], errs[f, k], d
+                for k in range(errk.shape[-1]):
+                    if np.isfinite(errk[p, f, k]):
+                        cost[p, f, k] = errk[p, f, k] + w.penetration * depth(qk[p, f, k])
             else:
-                d = [finger_depths(f, idle[f]) for idle in ev.idle]
-                pick = int(np.argmin([x.sum() for x in d]))
-                q[f], depth[f] = ev.idle[pick, f], d[pick]
-        ends = vol.capsules_world(pose, q)
-        palm = obj.capsule_penetration(ends[:N_PALM, 0], ends[:N_PALM, 1], vol.radii[:N_PALM])
-        overlap = vol.self_penetration(ends)
-        total = (contact.sum() + w.penetration * (depth.sum() + palm.sum())
-                 + w.self_penetration * overlap.sum())
-        out.append((total, contact, q, np.r_[palm.max(), depth.ravel()], overlap))
-    return [np.array(x) for x in zip(*out, strict=True)]
+                idle[p, f] = [depth(x[f]) for x in ev.idle]
+    return qk, errk, cost, idle
+
+
+def _plain_terms(ev, poses, q):
+    """Depths by part, self-penetration and E of postures q, measured plainly."""
+    vol, obj, w = ev.volume, ev.object, ev.weights
+    ends = vol.capsules_world(poses, q)
+    depth = obj.capsule_penetration(ends[..., 0, :], ends[..., 1, :], vol.radii)
+    overlap = vol.self_penetration(ends)
+    by_part = np.concatenate([depth[:, :N_PALM].max(-1, keepdims=True), depth[:, N_PALM:]], -1)
+    return by_part, overlap, w.penetration * depth.sum(-1) + w.self_penetration * overlap.sum(-1)
 
 
 @pytest.mark.parametrize("name", SOLID)
 def test_batched_culled_evaluation_equals_a_plain_one(name):
-    """The evaluation composes frames once, works on coordinate rows, tests every expert that
-    can still win in one pass, culls self-penetration pairs and computes trigonometry in
-    float32: the same choice of experts and the same terms as the plain reference, to the
-    float32 trigonometry's rounding (1e-8 m), for all five fingers involved and for two."""
+    """The evaluation composes frames once, works on float32 coordinate rows, tests every
+    expert that can still win in one pass and culls self-penetration pairs: it keeps, per
+    finger, a proposal of the least plain cost (the same one, but where proposals tie to
+    float32 rounding), the idle fingers' least-penetrating posture, and its terms are the
+    plain ones of its postures to float32 rounding, for all five fingers involved and for
+    three."""
     sc = get_scenario(name)
     rng = np.random.default_rng(5)
     poses = np.clip(sc.reference_pose + np.c_[rng.normal(0, 0.01, (40, 3)),
                                               rng.normal(0, 0.1, (40, 3))],
                     sc.bounds.lower, sc.bounds.upper)
     used = np.array([True, True, False, True, False])
-    two = Scenario("three", np.where(used[:, None], sc.contacts, 0), used, sc.bounds,
-                   object=sc.object, normals=np.where(used[:, None], sc.normals, 0))
-    for scenario in (sc, two):
+    three = Scenario("three", np.where(used[:, None], sc.contacts, 0), used, sc.bounds,
+                     object=sc.object, normals=np.where(used[:, None], sc.normals, 0))
+    for scenario in (sc, three):
         ev = SolidGraspEvaluator.for_scenario(HAND, FingerIK.default(HAND), scenario)
         d = ev.details(poses)
-        total, contact, q, by_part, overlap = _plain_details(ev, poses)
-        assert_close(d.q, q, atol=0, what="expert choice")
-        assert_close(d.contact_errors, contact, atol=0, what="contact errors")
-        assert_close(d.depth_by_part, by_part, atol=1e-7, what="depths")
+        qk, errk, cost, idle = _plain_costs(ev, poses)
+        same = np.all(qk == d.q[:, :, None, :], axis=-1)  # (pose, finger, expert)
+        chosen = np.where(same, cost, np.inf).min(-1)
+        inv = scenario.involved
+        assert np.all(same.any(-1)[:, inv])  # every involved finger took a proposal
+        assert_close(chosen[:, inv], cost.min(-1)[:, inv], atol=1e-6, what="least cost")
+        assert np.mean(same[np.arange(len(poses))[:, None], np.arange(5),
+                            np.argmin(cost, -1)][:, inv]) > 0.95  # the very same, but ties
+        picked = np.all(d.q[:, :, None] == ev.idle.transpose(1, 0, 2)[None], -1)  # (p, f, c)
+        assert np.all(picked.any(-1)[:, ~inv])
+        assert_close(np.where(picked, idle, np.inf).min(-1)[:, ~inv], idle.min(-1)[:, ~inv],
+                     atol=1e-6, what="idle fingers")
+        took = np.where(same, errk, np.inf).min(-1)
+        assert_close(d.contact_errors, np.where(inv, took, 0.0), atol=0, what="contact")
+        by_part, overlap, rest = _plain_terms(ev, poses, d.q)
+        assert_close(d.depth_by_part, by_part, atol=1e-6, what="depths")
         assert_close(d.self_penetration, overlap, atol=1e-7, what="self-penetration")
-        assert_close(d.total, total, atol=1e-6, what="E")
+        assert_close(d.total, d.contact_errors.sum(-1) + rest, atol=1e-6, what="E")
         assert by_part.max() > 1e-3 and overlap.max() > 1e-4  # the terms are exercised
 
 

@@ -27,7 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..hand import Hand
-from ..hand.kinematics import chain_tips, world_to_root_points
+from ..hand.capsule_rows import CapsuleRows
+from ..hand.kinematics import chain_tips
 from ..hand.overlap import SelfOverlap
 from ..hand.rotations import transform_from_pose
 from ..hand.volume import N_PALM, PART_NAMES, HandVolume
@@ -35,6 +36,10 @@ from ..hand.volume import N_PALM, PART_NAMES, HandVolume
 Array = NDArray[np.float64]
 Index = NDArray[np.intp]
 
+#: The dtype of the capsules' geometry in the search: float32 rounding (about 1e-7 m on a
+#: depth) is 100 times below the capsule search's tolerance (segments.CONVEX_TOL_M), and NumPy
+#: is about twice as fast on it.
+SEARCH_DTYPE = np.float32
 #: Poses evaluated at once: the arrays of one chunk stay in the CPU's cache (per pose about
 #: 15 capsules of 7 rows; larger chunks are slower per pose on this machine, smaller ones pay
 #: NumPy's call overhead more often).
@@ -128,6 +133,8 @@ class SolidGraspEvaluator:
     pad_targets: Array = field(init=False, repr=False)
     idle: Array = field(init=False, repr=False)
     overlap: SelfOverlap = field(init=False, repr=False)
+    rows: CapsuleRows = field(init=False, repr=False)
+    pad_targets_O: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         volume = HandVolume(self.hand)
@@ -136,6 +143,8 @@ class SolidGraspEvaluator:
         object.__setattr__(self, "pad_targets", np.where(self.involved[:, None], pads, 0.0))
         object.__setattr__(self, "idle", _idle_postures(self.hand))
         object.__setattr__(self, "overlap", SelfOverlap(volume))
+        object.__setattr__(self, "rows", CapsuleRows(volume))
+        object.__setattr__(self, "pad_targets_O", self.object.pose.to_local(self.pad_targets))
 
     @classmethod
     def for_scenario(cls, hand: Hand, ik: Any, scenario: Any,
@@ -175,130 +184,106 @@ class SolidGraspEvaluator:
         """:meth:`details` of poses (n, 6): E, contact errors, q, depths by part, overlaps."""
         n = pose.shape[0]
         H2W = transform_from_pose(pose)  # (n, 4, 4)
-        targets = world_to_root_points(self.hand.root2hand, H2W, self.pad_targets)
+        R_O, t_O = self.object.pose.rotation, self.object.pose.position_m
+        R = R_O.T @ H2W[:, :3, :3].transpose(1, 0, 2).reshape(3, -1)  # H2O, coordinate-major
+        t = R_O.T @ (H2W[:, :3, 3] - t_O).T
+        roots, palm_a, palm_u = self.rows.frames(R.reshape(3, n, 3), t)
+        targets = self.rows.to_roots(roots, self.pad_targets_O)
+        # the capsules in float32 (SEARCH_DTYPE): about 2x faster, errors of about 1e-7 m
+        roots, palm_a, palm_u = (x.astype(SEARCH_DTYPE) for x in (roots, palm_a, palm_u))
         qk, errk = proposals(self.ik, self.hand, targets)  # (n, 5, K, 4), (n, 5, K)
-        frames, palm = self._frames_in_object(H2W)
-        w = self.weights
         q = np.empty((n, 5, 4))
         q[:] = self.idle[0]
         contact = np.zeros((n, 5))
         depth = np.zeros((n, 5, 3))
-        inv = self.involved
-        if inv.any():
-            self._choose_experts(frames, qk, errk, q, contact, depth)
-        if not inv.all():  # idle fingers: the fixed posture that penetrates least
-            rows, fingers = np.nonzero(np.broadcast_to(~inv, (n, 5)))
-            c = self.idle.shape[0]
-            qs = self.idle[:, fingers].transpose(1, 0, 2).reshape(-1, 4)  # (M * C, 4)
-            d = self._finger_depths(np.take(frames, np.repeat(rows * 5 + fingers, c), axis=2),
-                                    qs, np.repeat(fingers, c)).reshape(-1, c, 3)
-            pick = np.argmin(d.sum(-1), axis=-1)
-            m = np.arange(rows.size)
-            q[rows, fingers] = qs.reshape(-1, c, 4)[m, pick]
-            depth[rows, fingers] = d[m, pick]
-        d_palm = self.object.capsule_depths_local(
-            palm[0].reshape(3, -1), palm[1].reshape(3, -1),
-            np.broadcast_to(self.volume.radii[:N_PALM, None], (N_PALM, n)).reshape(-1),
-        ).reshape(N_PALM, n)
+        palm_r = np.repeat(self.volume.radii[:N_PALM].astype(SEARCH_DTYPE), n)
+        d_palm = self._choose(roots, qk, errk, q, contact, depth, (palm_a, palm_u, palm_r))
         overlap = self.overlap(q)
+        w = self.weights
+        d_palm = d_palm.reshape(N_PALM, n)
         total = (contact.sum(-1) + w.penetration * (depth.sum((-1, -2)) + d_palm.sum(0))
                  + w.self_penetration * overlap.sum(-1))
         by_part = np.concatenate([d_palm.max(0)[:, None], depth.reshape(n, 15)], -1)
         return total, contact, q, by_part, overlap
 
-    def _frames_in_object(self, H2W: Array) -> tuple[Array, Array]:
-        """Each finger's root frame in the object's frame O, composed once: (4, 3, n * 5), the
-        axes x, y, z and the origin (coordinate rows, (pose, finger) flattened); and the palm
-        capsules in O, (2, 3, 4, n): starts and b - a."""
-        obj = self.object.pose
-        R_O, t_O = obj.rotation, obj.position_m
-        R = np.einsum("ji,njk->nik", R_O, H2W[:, :3, :3])  # H2O rotation, (n, 3, 3)
-        t = (H2W[:, :3, 3] - t_O) @ R_O  # (n, 3)
-        root = self.hand.root2hand
-        cols = np.concatenate([root[:, :3, 0].T, root[:, :3, 1].T, root[:, :3, 2].T,
-                               root[:, :3, 3].T], axis=1)  # (3, 20): x, y, z, o of each root
-        frames = np.matmul(R, cols)  # (n, 3, 20)
-        frames[:, :, 15:] += t[:, :, None]
-        frames = np.ascontiguousarray(frames.reshape(-1, 3, 4, 5).transpose(2, 1, 0, 3))
-        ends = self.volume.palm_H  # (4, 2, 3)
-        start = np.einsum("nij,pj->inp", R, ends[:, 0]) + t.T[:, :, None]
-        u = np.einsum("nij,pj->inp", R, ends[:, 1] - ends[:, 0])
-        palm = np.stack([start, u]).transpose(0, 1, 3, 2)  # (2, 3, 4, n)
-        return frames.reshape(4, 3, -1), np.ascontiguousarray(palm)
-
-    def _choose_experts(self, frames: Array, qk: Array, errk: Array, q: Array, contact: Array,
-                        depth: Array) -> None:
-        """The collision-aware expert choice (see :meth:`details`): fills q, contact and
-        depth (n, 5, ...) of the involved fingers in place."""
+    def _choose(self, roots: Array, qk: Array, errk: Array, q: Array, contact: Array,
+                depth: Array, palm: tuple[Array, Array, Array]) -> Array:
+        """The collision-aware expert choice and the idle fingers' postures (see
+        :meth:`details`): fills q, contact and depth (n, 5, ...) in place; returns the palm
+        capsules' depths (measured with the first pass)."""
         n, _, K = errk.shape
         w_pen = self.weights.penetration
-        inv = np.broadcast_to(self.involved, (n, 5))
-        order = np.argsort(errk, axis=-1)  # (n, 5, K), ties: the lower expert first
-        err_sorted = np.take_along_axis(errk, order, axis=-1)
-        # 1. the closest expert of every involved finger
-        cell = np.flatnonzero(inv & np.isfinite(err_sorted[..., 0]))  # (pose * 5 + finger)
-        fingers = cell % 5
-        k0 = order.reshape(-1, K)[cell, 0]
-        qs = qk.reshape(-1, K, 4)[cell, k0]
-        d = self._finger_depths(frames if cell.size == frames.shape[2] else
-                                np.take(frames, cell, axis=2), qs, fingers)
-        err = err_sorted.reshape(-1, K)[cell, 0]
-        best = err + w_pen * d.sum(-1)
+        err = errk.reshape(-1, K)  # (cell = pose * 5 + finger, expert)
+        # 1. the closest expert of every involved finger, and every idle posture
+        e0 = err[:, 0].copy()
+        k0 = np.zeros(len(err), dtype=np.intp)
+        for k in range(1, K):  # the first least error
+            closer = err[:, k] < e0
+            e0 = np.where(closer, err[:, k], e0)
+            k0 = np.where(closer, k, k0)
+        involved = np.broadcast_to(self.involved, (n, 5)).reshape(-1) & np.isfinite(e0)
+        cell = np.flatnonzero(involved)
+        qs = qk.reshape(-1, 4)[cell * K + k0[cell]]
+        idle_cell = np.flatnonzero(~np.broadcast_to(self.involved, (n, 5)).reshape(-1))
+        c = len(self.idle)
+        idle_cell = np.repeat(idle_cell, c)
+        qs_idle = self.idle[np.tile(np.arange(c), len(idle_cell) // c), idle_cell % 5]
+        every = np.concatenate([cell, idle_cell])
+        d, d_palm = self._finger_depths(roots, every, np.concatenate([qs, qs_idle]), palm)
+        d, d_idle = d[:len(cell)], d[len(cell):]
+        best = e0[cell] + w_pen * d.sum(-1)
         q.reshape(-1, 4)[cell] = qs
-        contact.reshape(-1)[cell] = err
+        contact.reshape(-1)[cell] = e0[cell]
         depth.reshape(-1, 3)[cell] = d
-        if K == 1:
-            return
+        if len(idle_cell):  # idle fingers: the fixed posture that penetrates least
+            pick = np.argmin(d_idle.sum(-1).reshape(-1, c), axis=-1)
+            m = np.arange(len(pick))
+            where = idle_cell[::c]
+            q.reshape(-1, 4)[where] = qs_idle.reshape(-1, c, 4)[m, pick]
+            depth.reshape(-1, 3)[where] = d_idle.reshape(-1, c, 3)[m, pick]
+        if K == 1 or len(cell) == 0:
+            return d_palm
         # 2. every other expert that can still win: its contact error below the best cost
-        rest = err_sorted.reshape(-1, K)[cell, 1:]  # (M, K - 1), inf for unused slots
-        row, rank = np.nonzero(rest < best[:, None])
-        if row.size == 0:
-            return
+        rest = err[cell]  # (M, K), inf for unused slots
+        may = rest < best[:, None]
+        may[np.arange(len(cell)), k0[cell]] = False
+        flat = np.flatnonzero(may)
+        if flat.size == 0:
+            return d_palm
+        row, k = np.divmod(flat, K)
         c2 = cell[row]
-        k = order.reshape(-1, K)[c2, rank + 1]
-        qs2 = qk.reshape(-1, K, 4)[c2, k]
-        d2 = self._finger_depths(np.take(frames, c2, axis=2), qs2, c2 % 5)
-        cost = np.full(rest.shape, np.inf)
-        cost[row, rank] = rest[row, rank] + w_pen * d2.sum(-1)
-        slot = np.full(rest.shape, -1)
-        slot[row, rank] = np.arange(row.size)
+        qs2 = qk.reshape(-1, 4)[c2 * K + k]
+        d2, _ = self._finger_depths(roots, c2, qs2)
+        cost = np.full(rest.size, np.inf)
+        cost[flat] = rest.reshape(-1)[flat] + w_pen * d2.sum(-1)
+        slot = np.full(rest.size, -1)
+        slot[flat] = np.arange(flat.size)
+        cost, slot = cost.reshape(-1, K), slot.reshape(-1, K)
+        # in increasing contact error, the first least cost wins: least (cost, error, expert)
+        best_err = e0[cell]
         pick = np.full(len(cell), -1)
-        for r in range(K - 1):  # in increasing contact error: the first least cost wins
-            win = cost[:, r] < best
-            best = np.where(win, cost[:, r], best)
-            pick = np.where(win, slot[:, r], pick)
+        for j in range(K):
+            win = (cost[:, j] < best) | ((cost[:, j] == best) & (rest[:, j] < best_err))
+            best = np.where(win, cost[:, j], best)
+            best_err = np.where(win, rest[:, j], best_err)
+            pick = np.where(win, slot[:, j], pick)
         won = np.flatnonzero(pick >= 0)
         j = pick[won]
         q.reshape(-1, 4)[cell[won]] = qs2[j]
-        contact.reshape(-1)[cell[won]] = rest[row[j], rank[j]]
+        contact.reshape(-1)[cell[won]] = rest.reshape(-1)[flat[j]]
         depth.reshape(-1, 3)[cell[won]] = d2[j]
+        return d_palm
 
-    def _finger_depths(self, f: Array, q: Array, fingers: Index) -> Array:
-        """Depths (M, 3) of the three segment capsules of finger postures ``q`` (M, 4) of
-        fingers ``fingers`` (M,) whose root frames in O are ``f`` (4, 3, M) (as
-        :meth:`_frames_in_object`).
-
-        The chain in its root frame is ``(rho cos q1, rho sin q1, -h)``, so segment k runs
-        along ``l_k (cos a_k axis - sin a_k z)`` (``axis = cos q1 x + sin q1 y``, a_k the
-        segment's flexion angle), all in O from the root frame's columns."""
+    def _finger_depths(self, roots: Array, cell: Index, q: Array,
+                       palm: tuple[Array, Array, Array] | None = None) -> tuple[Array, Array]:
+        """Depths (M, 3) of the three segment capsules of finger postures ``q`` (M, 4) at
+        (pose, finger) cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`), and
+        those of the ``palm`` capsules (coordinate rows a, u and radii) in the same query."""
         m = len(q)
-        qt = np.ascontiguousarray(q.T)  # (4, M)
-        angle = np.empty((4, m))
-        angle[0] = qt[0]
-        angle[1] = qt[1]
-        np.add(angle[1], qt[2], out=angle[2])
-        np.add(angle[2], qt[3], out=angle[3])
-        a32 = angle.astype(np.float32)  # float32 trig: 10-20x faster, 1e-8 m on a finger
-        cos, sin = np.cos(a32).astype(float), np.sin(a32).astype(float)
-        axis = cos[0] * f[0] + sin[0] * f[1]  # (3, M)
-        lengths = self.hand.segment_lengths.T[:, fingers]  # (3, M)
-        seg = (lengths * cos[1:])[:, None] * axis - (lengths * sin[1:])[:, None] * f[2]
-        start = np.empty((3, 3, m))  # (coordinate, segment, posture)
-        start[:, 0] = f[3]
-        np.add(f[3], seg[0], out=start[:, 1])
-        np.add(start[:, 1], seg[1], out=start[:, 2])
-        radii = self.volume.segment_radii.T[:, fingers]  # (3, M)
-        d = self.object.capsule_depths_local(start.reshape(3, -1),
-                                             seg.transpose(1, 0, 2).reshape(3, -1),
-                                             radii.reshape(-1))
-        return d.reshape(3, m).T
+        f = roots if m == roots.shape[2] else np.take(roots, cell, axis=2)
+        a, u, r = self.rows.finger_capsules(f, q, cell % 5)
+        if palm is not None:
+            a, u, r = (np.concatenate([x, y], axis=-1) for x, y in zip((a, u, r), palm,
+                                                                          strict=True))
+        d = self.object.capsule_depths_local(a, u, r)
+        return d[:3 * m].reshape(3, m).T, d[3 * m:]

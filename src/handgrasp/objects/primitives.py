@@ -32,6 +32,8 @@ from .shape import SolidBase
 
 Array = NDArray[np.float64]
 
+#: Guards divisions by a distance that is 0 (representable in float32 and float64).
+TINY = 1e-30
 #: Tessellation of :meth:`surface_mesh` (drawing and export only; queries are analytic).
 CYLINDER_SECTIONS = 64
 SPHERE_SUBDIVISIONS = 3
@@ -93,20 +95,26 @@ class Box(SolidBase):
     def _sdf_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
                        uz: Array) -> tuple[Array, Array]:
         """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
-        dotted with u), without forming the normal and without selections by mask."""
+        dotted with u), in the dtype of the rows.
+
+        Outside, the offset from the closest point ``g = p - clip(p, -e, e)`` gives both:
+        ``d = |g|``, slope ``g · u / |g|``. The points inside (``g = 0``; few along a grasp's
+        capsules) take ``d = max_k (|p_k| - e_k)`` and the slope of that face, apart."""
         ex, ey, ez = (0.5 * self.size_m).tolist()
-        qx, qy, qz = np.abs(x) - ex, np.abs(y) - ey, np.abs(z) - ez
-        ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-        out = np.sqrt(ox * ox + oy * oy + oz * oz)
-        d = out + np.minimum(np.maximum(qx, np.maximum(qy, qz)), 0.0)
-        # u along each axis's outward direction sign(p_k) (+ on a symmetry plane)
-        vx, vy, vz = np.copysign(ux, x * ux), np.copysign(uy, y * uy), np.copysign(uz, z * uz)
-        face_x = (qx >= qy) & (qx >= qz)  # inside: the nearest face (first axis on ties)
-        face_y = ~face_x & (qy >= qz)
-        face_z = ~(face_x | face_y)
-        inside = out == 0.0
-        s = (ox * vx + oy * vy + oz * vz) / np.maximum(out, 1e-300) + inside * (
-            face_x * vx + face_y * vy + face_z * vz)
+        gx, gy, gz = x - np.clip(x, -ex, ex), y - np.clip(y, -ey, ey), z - np.clip(z, -ez, ez)
+        d = np.sqrt(gx * gx + gy * gy + gz * gz)
+        s = (gx * ux + gy * uy + gz * uz) / np.maximum(d, TINY)
+        inside = np.flatnonzero(d == 0.0)
+        if inside.size:
+            xi, yi, zi = x[inside], y[inside], z[inside]
+            qx, qy, qz = np.abs(xi) - ex, np.abs(yi) - ey, np.abs(zi) - ez
+            d[inside] = np.maximum(qx, np.maximum(qy, qz))
+            # the nearest face (first axis on ties); u along its outward direction sign(p_k)
+            face_x = (qx >= qy) & (qx >= qz)
+            face_y = ~face_x & (qy >= qz)
+            s[inside] = np.where(face_x, np.copysign(ux[inside], xi * ux[inside]), np.where(
+                face_y, np.copysign(uy[inside], yi * uy[inside]),
+                np.copysign(uz[inside], zi * uz[inside])))
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
@@ -204,18 +212,25 @@ class Cylinder(SolidBase):
                        uz: Array) -> tuple[Array, Array]:
         """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
         dotted with u; on the axis the radial part is 0, a subgradient of the distance from
-        the axis), without forming the normal and without selections by mask."""
+        the axis), in the dtype of the rows.
+
+        Outside, in the (radial, axial) half-plane the offset from the closest point
+        ``(max(rho - r, 0), z - clip(z, -h/2, h/2))`` gives both; the points inside (few along
+        a grasp's capsules) take ``max(rho - r, |z| - h/2)`` and that part's slope, apart."""
+        R, h = self.radius_m, 0.5 * self.height_m
         rho = np.sqrt(x * x + y * y)
-        qr, qz = rho - self.radius_m, np.abs(z) - 0.5 * self.height_m
-        rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
-        out = np.sqrt(rp * rp + zp * zp)
-        d = out + np.minimum(np.maximum(qr, qz), 0.0)
-        s_radial = (x * ux + y * uy) / np.maximum(rho, 1e-300)
-        s_axial = np.copysign(uz, z * uz)
-        wall = qr >= qz  # inside: the side wall is nearer (it wins ties)
-        inside = out == 0.0
-        s = (rp * s_radial + zp * s_axial) / np.maximum(out, 1e-300) + inside * (
-            wall * s_radial + ~wall * s_axial)
+        gr = np.maximum(rho - R, 0.0)
+        gz = z - np.clip(z, -h, h)
+        d = np.sqrt(gr * gr + gz * gz)
+        s_radial = (x * ux + y * uy) / np.maximum(rho, TINY)
+        s = (gr * s_radial + gz * uz) / np.maximum(d, TINY)
+        inside = np.flatnonzero(d == 0.0)
+        if inside.size:
+            qr, qz = rho[inside] - R, np.abs(z[inside]) - h
+            d[inside] = np.maximum(qr, qz)
+            # the nearer of the side wall (it wins ties) and the cap
+            s[inside] = np.where(qr >= qz, s_radial[inside],
+                                 np.copysign(uz[inside], z[inside] * uz[inside]))
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:

@@ -118,6 +118,8 @@ class SDFGrid:
         nx, ny, nz = values.shape
         s0, s1 = ny * nz, nz
         object.__setattr__(self, "_flat", values.reshape(-1).astype(float))  # queries in float64
+        object.__setattr__(self, "_flat32", values.reshape(-1))  # and in float32 (the search)
+        object.__setattr__(self, "_origin", self.origin.tolist())  # keeps float32 rows float32
         object.__setattr__(self, "_strides", (s0, s1, 1))
         object.__setattr__(self, "_top", (nx - 1, ny - 1, nz - 1))
         # corner (i, j, k) of a cell, i, j, k in {0, 1}, is entry 4 i + 2 j + k
@@ -196,19 +198,21 @@ class SDFGrid:
         outside the box (then the value is the nearest box point's).
 
         Written per axis on 1-d arrays with the 8 corners as rows: about 0.12 us a point for
-        the value and 0.15 us with the gradient (the gather of the corners dominates)."""
+        the value and 0.15 us with the gradient (the gather of the corners dominates). Rows
+        in float32 are answered in float32, from the grid's float32 values (the search's)."""
         inv = 1.0 / self.spacing
         outside = np.zeros(len(x), dtype=bool)
         index = np.zeros(len(x), dtype=np.intp)
         frac = []
         for k, c in enumerate((x, y, z)):
-            g = (c - self.origin[k]) * inv
+            g = (c - self._origin[k]) * inv
             gc = np.clip(g, 0.0, self._top[k])
             outside |= g != gc
-            i = np.minimum(gc.astype(np.intp), self._top[k] - 1)
-            frac.append(gc - i)
-            index += i * self._strides[k]
-        v = self._flat[index + self._offsets]  # (8, N)
+            cell = np.minimum(np.floor(gc), self._top[k] - 1)
+            frac.append(gc - cell)
+            index += cell.astype(np.intp) * self._strides[k]
+        flat = self._flat32 if x.dtype == np.float32 else self._flat
+        v = flat[index + self._offsets]  # (8, N)
         fx, fy, fz = frac
         gz = 1.0 - fz
         a00, a01 = v[0] * gz + v[1] * fz, v[2] * gz + v[3] * fz

@@ -47,10 +47,11 @@ Array = NDArray[np.float64]
 FSlope = Callable[[Array, Array, Array, Array, Array, Array], tuple[Array, Array]]
 
 #: Most tangent steps of :func:`min_convex` after the two ends.
-CONVEX_STEPS = 16
+CONVEX_STEPS = 12
 #: :func:`min_convex` stops a segment once its lower bound is this close to its least value
-#: (metres): every answer is within it of the exact minimum.
-CONVEX_TOL_M = 1e-6
+#: (metres): every answer is within it of the exact minimum (0.01 mm: 50 times finer than
+#: MuJoCo's agreement is asked to be; at 1e-6 m the search takes two more steps).
+CONVEX_TOL_M = 1e-5
 
 
 def point_segment_distance(point: Array, a: Array, b: Array) -> Array:
@@ -69,7 +70,7 @@ def origin_segment_distance(a: Array, u: Array) -> Array:
     ax, ay, az = a
     ux, uy, uz = u
     uu = ux * ux + uy * uy + uz * uz
-    t = -(ax * ux + ay * uy + az * uz) / np.maximum(uu, 1e-300)
+    t = -(ax * ux + ay * uy + az * uz) / np.maximum(uu, 1e-30)
     t = np.minimum(np.maximum(t, 0.0), 1.0)
     x, y, z = ax + t * ux, ay + t * uy, az + t * uz
     return np.sqrt(x * x + y * y + z * z)
@@ -101,44 +102,48 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
     -------
     min_f : array, shape (N,)
     """
-    f0, s0 = _at(f_slope, a, u, 0.0)
-    f1, s1 = _at(f_slope, a, u, 1.0)
+    n = a.shape[1]
+    ends = np.concatenate([a, a + u], axis=1)
+    uu = np.concatenate([u, u], axis=1)
+    f, s = f_slope(ends[0], ends[1], ends[2], uu[0], uu[1], uu[2])  # both ends in one call
+    f0, f1, s0, s1 = f[:n], f[n:], s[:n], s[n:]
     out = np.minimum(f0, f1)
     open_ = np.flatnonzero((s0 < 0.0) & (s1 > 0.0))  # else the minimum is at an end
     if open_.size == 0:
         return out
-    lo, hi = np.zeros(open_.size), np.ones(open_.size)
+    # a segment settles once its bound reaches its radius or its least value; its answer is
+    # kept from then on (so it depends on its own steps only, not on the other segments')
+    lo, hi = np.zeros(open_.size, a.dtype), np.ones(open_.size, a.dtype)
     f_lo, f_hi, s_lo, s_hi = f0[open_], f1[open_], s0[open_], s1[open_]
     best, r = out[open_], radius[open_]
-    a, u = a[:, open_], u[:, open_]
-    for _ in range(steps + 1):
-        # the tangents at lo and hi cross at t (s_lo < 0 < s_hi: they do, inside [lo, hi])
+    (ax, ay, az), (ux, uy, uz) = np.take(a, open_, axis=1), np.take(u, open_, axis=1)
+    for step in range(steps + 1):
+        # the tangents at lo and hi cross at t (s_lo <= 0 < s_hi: inside [lo, hi]); by
+        # convexity f >= their crossing value on [lo, hi], where the minimum lies
         t = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
         bound = f_lo + s_lo * (t - lo)
-        go = np.flatnonzero((bound < r) & (best - bound > tol))
-        if go.size < best.size:
-            out[open_] = best
-            if go.size == 0:
-                return out
+        go = (bound < r) & (best - bound > tol)
+        if step == steps or not go.all():
+            settled = ~go
+            out[open_[settled]] = best[settled]
+            if step == steps or not go.any():
+                break
+            go = np.flatnonzero(go)  # the segments still open go on
             open_, lo, hi, f_lo, f_hi, s_lo, s_hi, best, r, t = (
                 x[go] for x in (open_, lo, hi, f_lo, f_hi, s_lo, s_hi, best, r, t))
-            a, u = a[:, go], u[:, go]
-        if _ == steps:
-            break
+            ax, ay, az, ux, uy, uz = (x[go] for x in (ax, ay, az, ux, uy, uz))
         margin = 0.01 * (hi - lo)
         t = np.minimum(np.maximum(t, lo + margin), hi - margin)
-        f, s = _at(f_slope, a, u, t)
-        best = np.minimum(best, f)
+        f, s = f_slope(ax + t * ux, ay + t * uy, az + t * uz, ux, uy, uz)
+        np.minimum(best, f, out=best)
         rising = s > 0.0  # the minimum lies in [lo, t]; else in [t, hi]
         falling = ~rising
-        hi = np.where(rising, t, hi)
-        f_hi = np.where(rising, f, f_hi)
-        s_hi = np.where(rising, s, s_hi)
-        lo = np.where(falling, t, lo)
-        f_lo = np.where(falling, f, f_lo)
-        s_lo = np.where(falling, s, s_lo)
-        # a point with slope 0 is the minimum: its bracket closes on the next bound (s_lo = 0)
-    out[open_] = best
+        np.copyto(hi, t, where=rising)
+        np.copyto(f_hi, f, where=rising)
+        np.copyto(s_hi, s, where=rising)
+        np.copyto(lo, t, where=falling)
+        np.copyto(f_lo, f, where=falling)
+        np.copyto(s_lo, s, where=falling)
     return out
 
 
@@ -182,7 +187,7 @@ def min_sampled(f_slope: FSlope, a: Array, u: Array, samples: int, steps: int) -
     min_f : array, shape (N,)
     """
     n = a.shape[1]
-    t = np.linspace(0.0, 1.0, samples)[:, None]  # sample-major: rows of N
+    t = np.linspace(0.0, 1.0, samples, dtype=a.dtype)[:, None]  # sample-major: rows of N
     ux, uy, uz = u
     f, s = f_slope((a[0] + t * ux).ravel(), (a[1] + t * uy).ravel(), (a[2] + t * uz).ravel(),
                    np.tile(ux, samples), np.tile(uy, samples), np.tile(uz, samples))

@@ -162,6 +162,9 @@ class SolidBase:
         than half its length plus its radius plus :attr:`prune_margin_m` from the surface is
         clear. The rest go to the shape's exact segment query (:mod:`.segments`).
 
+        The arrays may be float32 (the grasp search's: about 2x faster, with errors of about
+        1e-7 m) or float64 (every public query); the answer comes in their dtype.
+
         Returns
         -------
         depth : array, shape (N,), metres, >= 0
@@ -170,7 +173,7 @@ class SolidBase:
         half = 0.5 * np.sqrt(ux * ux + uy * uy + uz * uz)
         mid = self._sdf_xyz(a[0] + 0.5 * ux, a[1] + 0.5 * uy, a[2] + 0.5 * uz)
         near = np.flatnonzero(mid - half - self.prune_margin_m < radius)
-        out = np.zeros(radius.shape)
+        out = np.zeros(radius.shape, radius.dtype)
         if near.size == radius.size:
             return np.maximum(radius - self._min_sdf_segments(a, u, radius), 0.0)
         if near.size:
