@@ -75,9 +75,9 @@ class CapsuleRows:
 
         Returns
         -------
-        roots : array, shape (4, 3, n * 5)
-            Each root frame's x, y, z axes and origin in X (coordinate rows over (pose,
-            finger), finger fastest).
+        roots : array, shape (4, 3, 5 * n)
+            Each root frame's x, y, z axes and origin in X (coordinate rows over (finger,
+            pose), pose fastest).
         palm_a, palm_u : array, shape (3, 4 * n)
             The palm capsules' starts in X and their b - a (over (capsule, pose), pose
             fastest).
@@ -85,7 +85,7 @@ class CapsuleRows:
         n = R.shape[1]
         cols = (R.reshape(3 * n, 3) @ self.columns).reshape(3, n, 28)
         cols[:, :, 15:24] += t[:, :, None]  # root origins and palm starts are points
-        roots = np.ascontiguousarray(cols[:, :, :20].reshape(3, n, 4, 5).transpose(2, 0, 1, 3))
+        roots = np.ascontiguousarray(cols[:, :, :20].reshape(3, n, 4, 5).transpose(2, 0, 3, 1))
         palm_a = np.ascontiguousarray(cols[:, :, 20:24].transpose(0, 2, 1)).reshape(3, -1)
         palm_u = np.ascontiguousarray(cols[:, :, 24:28].transpose(0, 2, 1)).reshape(3, -1)
         return roots.reshape(4, 3, -1), palm_a, palm_u
@@ -93,14 +93,14 @@ class CapsuleRows:
     @staticmethod
     def to_roots(roots: Array, points: Array) -> Array:
         """One point per finger (5, 3) in X into each finger's root frame, for every pose of
-        ``roots`` (4, 3, n * 5) (:meth:`frames`): shape (n, 5, 3)."""
+        ``roots`` (4, 3, 5 * n) (:meth:`frames`): shape (n, 5, 3)."""
         n = roots.shape[2] // 5
-        d = points.T[:, None, :] - roots[3].reshape(3, n, 5)  # (3, n, 5)
-        x, y, z = (roots[k].reshape(3, n, 5) for k in range(3))
-        out = np.empty((n, 5, 3))
-        for k, axis in enumerate((x, y, z)):
-            out[:, :, k] = axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2]
-        return out
+        d = points.T[:, :, None] - roots[3].reshape(3, 5, n)  # (3, 5, n)
+        out = np.empty((3, 5, n))
+        for k in range(3):
+            axis = roots[k].reshape(3, 5, n)
+            out[k] = axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2]
+        return out.transpose(2, 1, 0)
 
     def finger_capsules(self, roots: Array, q: Array,
                         fingers: Index) -> tuple[Array, Array, Array]:
@@ -111,7 +111,8 @@ class CapsuleRows:
         roots : array, shape (4, 3, M)
             The root frames of the postures' fingers (columns of :meth:`frames`' ``roots``),
             float64 or float32: the capsules come in their dtype.
-        q : array, shape (M, 4), radians
+        q : array, shape (4, M), radians
+            Joint angles, joint-major.
         fingers : int array, shape (M,)
 
         Returns
@@ -120,13 +121,12 @@ class CapsuleRows:
             Segment starts and b - a (over (segment, posture), posture fastest).
         radius : array, shape (3 * M,)
         """
-        m = len(q)
-        qt = q.T.astype(roots.dtype)
+        m = q.shape[1]
         angle = np.empty((4, m), roots.dtype)  # abduction, then each segment's flexion angle
-        angle[0] = qt[0]
-        angle[1] = qt[1]
-        np.add(angle[1], qt[2], out=angle[2])
-        np.add(angle[2], qt[3], out=angle[3])
+        angle[0] = q[0]
+        angle[1] = q[1]
+        np.add(angle[1], q[2], out=angle[2])
+        np.add(angle[2], q[3], out=angle[3])
         cos, sin = cos_sin32(angle)
         axis = cos[0] * roots[0] + sin[0] * roots[1]  # (3, M)
         lengths = self._lengths.astype(roots.dtype)[:, fingers]  # (3, M)

@@ -16,7 +16,11 @@ gives the same numbers from joint angles while measuring only the pairs that can
    130 a posture) get the exact segment distance (:func:`segment_distance_xyz`).
 
 Self-penetration does not depend on the hand pose: everything works in H. Arrays are
-coordinate-major (rows of postures), so each step is a NumPy call on contiguous rows.
+coordinate-major (rows of postures), so each step is a NumPy call on contiguous rows. The
+joints and the tests are float32 (NumPy's float64 cosine and sine are 10-20x slower here, the
+rest 2-3x): the joints are within about 3e-8 m, and the tests keep a slack of
+:data:`CULL_SLACK_M`; the exact distances are float64 (float32 loses the closest points of
+near-parallel segments, which neighbouring fingers are).
 """
 
 from __future__ import annotations
@@ -108,43 +112,47 @@ class SelfOverlap:
             .T[:, :, None].astype(f32),
             "palm_hi": (palm.max(1)[pairs[fp, 1]] + margin[fp][:, None] + CULL_SLACK_M)
             .T[:, :, None].astype(f32),
-            "root_o": hand.root2hand[:, :3, 3].T[:, :, None, None],  # (3, 5, 1, 1)
-            "root_x": R[:, :, 0].T[:, :, None],  # (3, 5, 1): columns of root2hand
-            "root_y": R[:, :, 1].T[:, :, None],
-            "root_z": R[:, :, 2].T[:, :, None, None],
-            "lengths": hand.segment_lengths.T[:, :, None],  # (3, 5, 1)
+            "root_o": hand.root2hand[:, :3, 3].T[:, :, None, None].astype(f32),  # (3, 5, 1, 1)
+            "root_x": R[:, :, 0].T[:, :, None].astype(f32),  # (3, 5, 1): columns of root2hand
+            "root_y": R[:, :, 1].T[:, :, None].astype(f32),
+            "root_z": R[:, :, 2].T[:, :, None, None].astype(f32),
+            "lengths": hand.segment_lengths.T[:, :, None].astype(f32),  # (3, 5, 1)
             "palm_ends": palm.transpose(2, 0, 1),  # (3, 4, 2)
         }
         object.__setattr__(self, "tables", t)
 
     def __call__(self, q: Array) -> Array:
+        return self.from_rows(q.transpose(2, 1, 0))
+
+    def from_rows(self, q: Array) -> Array:
+        """:meth:`__call__` of joint angles given joint-major, (4, 5, N)."""
         pts, c1, s1 = self.joints(q)
         apart, off_palm = self.culled(pts, c1, s1)
-        n = q.shape[0]
-        out = np.zeros((len(self.volume.pairs), n))
+        n = q.shape[-1]
+        out = np.zeros(len(self.volume.pairs) * n)
         t = self.tables
         for rows, mask, palm in ((t["ff"], apart, False), (t["fp"], off_palm, True)):
             k, j = np.divmod(np.flatnonzero(~mask), n)
             if k.size:
-                out[rows[k], j] = self._overlap(pts, rows[k], j, palm)
-        return out.T
+                pair = rows[k]
+                out[pair * n + j] = self._overlap(pts, pair, j, palm)
+        return out.reshape(-1, n).T
 
     def joints(self, q: Array) -> tuple[Array, Array, Array]:
-        """The joints of every finger in H, (3, 5, 4, N) (coordinate, finger, root to tip,
-        posture), and the cosine and sine of each finger's abduction, (5, N), from q (N, 5, 4).
-        """
+        """The joints of every finger in H, float32 (3, 5, 4, N) (coordinate, finger, root to
+        tip, posture), and the cosine and sine of each finger's abduction, (5, N), from joint
+        angles (4, 5, N)."""
         t = self.tables
-        n = q.shape[0]
-        qt = np.ascontiguousarray(q.transpose(2, 1, 0))  # (4, 5, N)
-        c1, s1 = _cos_sin(qt[0])
-        angle = np.empty((3, 5, n))  # flexion angle of each segment
+        n = q.shape[-1]
+        qt = q.astype(np.float32, order="C")
+        c1, s1 = np.cos(qt[0]), np.sin(qt[0])
+        angle = np.empty((3, 5, n), np.float32)  # flexion angle of each segment
         angle[0] = qt[1]
         np.add(angle[0], qt[2], out=angle[1])
         np.add(angle[1], qt[3], out=angle[2])
-        ca, sa = _cos_sin(angle)
-        lc, ls = t["lengths"] * ca, t["lengths"] * sa
-        rho = np.zeros((5, 4, n))  # distance from the abduction axis and depth of each joint
-        h = np.zeros((5, 4, n))
+        lc, ls = t["lengths"] * np.cos(angle), t["lengths"] * np.sin(angle)
+        rho = np.zeros((5, 4, n), np.float32)  # distance from the abduction axis, depth
+        h = np.zeros((5, 4, n), np.float32)
         rho[:, 1], h[:, 1] = lc[0], ls[0]
         for k in (1, 2):
             np.add(rho[:, k], lc[k], out=rho[:, k + 1])
@@ -154,33 +162,31 @@ class SelfOverlap:
 
     def culled(self, pts: Array, c1: Array, s1: Array) -> tuple[NDArray[np.bool_], ...]:
         """Which finger-finger pairs (F, N) and which finger-palm pairs (P - F, N) are apart
-        by the tests of steps 1 and 2 (float32, 3x faster here, with :data:`CULL_SLACK_M` for
-        its rounding), from :meth:`joints`."""
+        by the tests of steps 1 and 2 (with :data:`CULL_SLACK_M` for float32 rounding), from
+        :meth:`joints`."""
         t = self.tables
         n = pts.shape[-1]
-        pts32 = pts.astype(np.float32)
-        c1, s1 = c1.astype(np.float32), s1.astype(np.float32)
-        normal = s1 * t["root_x"].astype(np.float32) - c1 * t["root_y"].astype(np.float32)
-        offset = np.einsum("cfn,cf->fn", normal, t["root_o"][:, :, 0, 0].astype(np.float32))
+        normal = s1 * t["root_x"] - c1 * t["root_y"]  # (3, 5, N), either sign will do
+        offset = np.einsum("cfn,cf->fn", normal, t["root_o"][:, :, 0, 0])
         # 1. signed distances of every finger's joints to every finger's plane, (5, 5, 4, N);
         # for each (plane, capsule): how far the capsule's surface stays beyond the plane
-        dist = (normal[0][:, None, None] * pts32[0][None]
-                + normal[1][:, None, None] * pts32[1][None]
-                + normal[2][:, None, None] * pts32[2][None] - offset[:, None, None])
+        dist = (normal[0][:, None, None] * pts[0][None] + normal[1][:, None, None] * pts[1][None]
+                + normal[2][:, None, None] * pts[2][None] - offset[:, None, None])
         beyond = np.maximum(np.minimum(dist[:, :, :3], dist[:, :, 1:]),
                             -np.maximum(dist[:, :, :3], dist[:, :, 1:])).reshape(75, n)
         beyond -= t["seg_r"]
         apart = (beyond[t["row_j"]] > t["r_i"]) | (beyond[t["row_i"]] > t["r_j"])
         # 2. finger capsules and the palm capsules' boxes, (3, F, N) per coordinate
-        seg_lo = np.minimum(pts32[:, :, :3], pts32[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
-        seg_hi = np.maximum(pts32[:, :, :3], pts32[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
+        seg_lo = np.minimum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
+        seg_hi = np.maximum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
         off_palm = ((seg_lo > t["palm_hi"]) | (seg_hi < t["palm_lo"])).any(axis=0)
         return apart, off_palm
 
     def _overlap(self, pts: Array, pair: NDArray[np.intp], j: NDArray[np.intp],
                  palm: bool) -> Array:
-        """Overlap of pairs ``pair`` (M,) at postures ``j`` (M,) from the joints (3, 5, 4, N);
-        the pairs' second capsules are all palm capsules or all finger capsules."""
+        """Overlap of pairs ``pair`` (M,) at postures ``j`` (M,) from the joints (3, 5, 4, N)
+        (the distance in float64, from the float32 joints); the pairs' second capsules are
+        all palm capsules or all finger capsules."""
         v = self.volume
         n = pts.shape[-1]
         ci, cj = v.pairs[pair, 0], v.pairs[pair, 1]
@@ -189,8 +195,8 @@ class SelfOverlap:
         def ends(cap: NDArray[np.intp]) -> tuple[Rows, Rows]:
             f, k = np.divmod(cap - N_PALM, 3)
             start = (f * 4 + k) * n + j
-            p0 = tuple(flat[c].take(start) for c in range(3))
-            p1 = tuple(flat[c].take(start + n) for c in range(3))
+            p0 = tuple(flat[c].take(start).astype(float) for c in range(3))
+            p1 = tuple(flat[c].take(start + n).astype(float) for c in range(3))
             return p0, tuple(y - x for x, y in zip(p0, p1, strict=True))
 
         a0, da = ends(ci)
@@ -202,10 +208,3 @@ class SelfOverlap:
             b0, db = ends(cj)
         d = segment_distance_xyz(a0, da, b0, db)
         return np.maximum(v.radii[ci] + v.radii[cj] - d, 0.0)
-
-
-def _cos_sin(angle: Array) -> tuple[Array, Array]:
-    """cos and sin in float32 (NumPy's float64 ones are 10-20x slower), back in float64:
-    about 6e-8 rad of rounding, 1e-8 m on a finger."""
-    a = angle.astype(np.float32)
-    return np.cos(a).astype(float), np.sin(a).astype(float)

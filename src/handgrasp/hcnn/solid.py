@@ -43,7 +43,7 @@ SEARCH_DTYPE = np.float32
 #: Poses evaluated at once: the arrays of one chunk stay in the CPU's cache (per pose about
 #: 15 capsules of 7 rows; larger chunks are slower per pose on this machine, smaller ones pay
 #: NumPy's call overhead more often).
-CHUNK = 512
+CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -181,7 +181,10 @@ class SolidGraspEvaluator:
                           overlap.reshape(lead + overlap.shape[-1:]))
 
     def _chunk(self, pose: Array) -> tuple[Array, ...]:
-        """:meth:`details` of poses (n, 6): E, contact errors, q, depths by part, overlaps."""
+        """:meth:`details` of poses (n, 6): E, contact errors, q, depths by part, overlaps.
+
+        Inside, every array is finger-major, a (finger, pose) cell at ``f * n + p``: the
+        layout the finger IK answers in (its proposals need no copy)."""
         n = pose.shape[0]
         H2W = transform_from_pose(pose)  # (n, 4, 4)
         R_O, t_O = self.object.pose.rotation, self.object.pose.position_m
@@ -192,98 +195,107 @@ class SolidGraspEvaluator:
         # the capsules in float32 (SEARCH_DTYPE): about 2x faster, errors of about 1e-7 m
         roots, palm_a, palm_u = (x.astype(SEARCH_DTYPE) for x in (roots, palm_a, palm_u))
         qk, errk = proposals(self.ik, self.hand, targets)  # (n, 5, K, 4), (n, 5, K)
-        q = np.empty((n, 5, 4))
-        q[:] = self.idle[0]
-        contact = np.zeros((n, 5))
-        depth = np.zeros((n, 5, 3))
+        qk = np.ascontiguousarray(qk.transpose(1, 2, 3, 0))  # (5, K, 4, n): no copy (FCNN)
+        errk = np.ascontiguousarray(errk.transpose(1, 2, 0))  # (5, K, n)
+        q = np.empty((4, 5, n))  # (joint, finger, pose)
+        q[:] = self.idle[0].T[:, :, None]
+        contact = np.zeros((5, n))
+        depth = np.zeros((3, 5, n))  # (segment, finger, pose)
         palm_r = np.repeat(self.volume.radii[:N_PALM].astype(SEARCH_DTYPE), n)
-        d_palm = self._choose(roots, qk, errk, q, contact, depth, (palm_a, palm_u, palm_r))
-        overlap = self.overlap(q)
+        d_palm = self._choose(roots, qk, errk, q.reshape(4, -1), contact.reshape(-1),
+                              depth.reshape(3, -1), (palm_a, palm_u, palm_r))
+        overlap = self.overlap.from_rows(q)
         w = self.weights
         d_palm = d_palm.reshape(N_PALM, n)
-        total = (contact.sum(-1) + w.penetration * (depth.sum((-1, -2)) + d_palm.sum(0))
+        total = (contact.sum(0) + w.penetration * (depth.sum((0, 1)) + d_palm.sum(0))
                  + w.self_penetration * overlap.sum(-1))
-        by_part = np.concatenate([d_palm.max(0)[:, None], depth.reshape(n, 15)], -1)
-        return total, contact, q, by_part, overlap
+        by_part = np.concatenate([d_palm.max(0)[:, None], depth.transpose(2, 1, 0).reshape(n, 15)],
+                                 -1)
+        return total, contact.T, q.transpose(2, 1, 0), by_part, overlap
 
     def _choose(self, roots: Array, qk: Array, errk: Array, q: Array, contact: Array,
                 depth: Array, palm: tuple[Array, Array, Array]) -> Array:
         """The collision-aware expert choice and the idle fingers' postures (see
-        :meth:`details`): fills q, contact and depth (n, 5, ...) in place; returns the palm
-        capsules' depths (measured with the first pass)."""
-        n, _, K = errk.shape
+        :meth:`details`) on finger-major cells: proposals ``qk`` (5, K, 4, n) and their errors
+        ``errk`` (5, K, n); fills q (4, 5 n), contact (5 n,) and depth (3, 5 n) in place;
+        returns the palm capsules' depths (measured in the first pass)."""
+        _, K, n = errk.shape
         w_pen = self.weights.penetration
-        err = errk.reshape(-1, K)  # (cell = pose * 5 + finger, expert)
+        err = errk.reshape(5, K, n)
         # 1. the closest expert of every involved finger, and every idle posture
         e0 = err[:, 0].copy()
-        k0 = np.zeros(len(err), dtype=np.intp)
+        k0 = np.zeros((5, n), dtype=np.intp)
         for k in range(1, K):  # the first least error
             closer = err[:, k] < e0
-            e0 = np.where(closer, err[:, k], e0)
-            k0 = np.where(closer, k, k0)
-        involved = np.broadcast_to(self.involved, (n, 5)).reshape(-1) & np.isfinite(e0)
-        cell = np.flatnonzero(involved)
-        qs = qk.reshape(-1, 4)[cell * K + k0[cell]]
-        idle_cell = np.flatnonzero(~np.broadcast_to(self.involved, (n, 5)).reshape(-1))
+            np.copyto(e0, err[:, k], where=closer)
+            k0[closer] = k
+        e0, k0 = e0.reshape(-1), k0.reshape(-1)
+        finger = np.repeat(np.arange(5), n)
+        pose = np.tile(np.arange(n), 5)
+        involved = self.involved[finger] & np.isfinite(e0)
+        cell = np.flatnonzero(involved) if not involved.all() else np.arange(5 * n)
+        base = ((finger[cell] * K + k0[cell]) * 4) * n + pose[cell]  # joint 0 of each choice
+        qs = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])  # (4, M)
+        idle_cell = np.flatnonzero(~self.involved[finger])
         c = len(self.idle)
-        idle_cell = np.repeat(idle_cell, c)
-        qs_idle = self.idle[np.tile(np.arange(c), len(idle_cell) // c), idle_cell % 5]
-        every = np.concatenate([cell, idle_cell])
-        d, d_palm = self._finger_depths(roots, every, np.concatenate([qs, qs_idle]), palm)
-        d, d_idle = d[:len(cell)], d[len(cell):]
-        best = e0[cell] + w_pen * d.sum(-1)
-        q.reshape(-1, 4)[cell] = qs
-        contact.reshape(-1)[cell] = e0[cell]
-        depth.reshape(-1, 3)[cell] = d
-        if len(idle_cell):  # idle fingers: the fixed posture that penetrates least
-            pick = np.argmin(d_idle.sum(-1).reshape(-1, c), axis=-1)
-            m = np.arange(len(pick))
-            where = idle_cell[::c]
-            q.reshape(-1, 4)[where] = qs_idle.reshape(-1, c, 4)[m, pick]
-            depth.reshape(-1, 3)[where] = d_idle.reshape(-1, c, 3)[m, pick]
-        if K == 1 or len(cell) == 0:
+        qs_idle = self.idle[:, finger[idle_cell]].transpose(2, 0, 1).reshape(4, -1)  # (4, C M)
+        every = np.concatenate([cell, np.tile(idle_cell, c)]) if idle_cell.size else cell
+        q_all = np.concatenate([qs, qs_idle], axis=1) if idle_cell.size else qs
+        d, d_palm = self._finger_depths(roots, every, q_all, palm)  # (3, M + C M')
+        d, d_idle = d[:, :len(cell)], d[:, len(cell):]
+        best = e0[cell] + w_pen * d.sum(0)
+        q[:, cell] = qs
+        contact[cell] = e0[cell]
+        depth[:, cell] = d
+        if idle_cell.size:  # idle fingers: the fixed posture that penetrates least
+            pick = np.argmin(d_idle.sum(0).reshape(c, -1), axis=0)
+            m = np.arange(idle_cell.size)
+            q[:, idle_cell] = qs_idle.reshape(4, c, -1)[:, pick, m]
+            depth[:, idle_cell] = d_idle.reshape(3, c, -1)[:, pick, m]
+        if K == 1 or cell.size == 0:
             return d_palm
         # 2. every other expert that can still win: its contact error below the best cost
-        rest = err[cell]  # (M, K), inf for unused slots
-        may = rest < best[:, None]
-        may[np.arange(len(cell)), k0[cell]] = False
+        rest = err.transpose(1, 0, 2).reshape(K, -1)[:, cell]  # (K, M), inf for unused slots
+        may = rest < best
+        may[k0[cell], np.arange(cell.size)] = False
         flat = np.flatnonzero(may)
         if flat.size == 0:
             return d_palm
-        row, k = np.divmod(flat, K)
-        c2 = cell[row]
-        qs2 = qk.reshape(-1, 4)[c2 * K + k]
+        k, col = np.divmod(flat, cell.size)
+        c2 = cell[col]
+        base = ((finger[c2] * K + k) * 4) * n + pose[c2]
+        qs2 = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])
         d2, _ = self._finger_depths(roots, c2, qs2)
         cost = np.full(rest.size, np.inf)
-        cost[flat] = rest.reshape(-1)[flat] + w_pen * d2.sum(-1)
+        cost[flat] = rest.reshape(-1)[flat] + w_pen * d2.sum(0)
         slot = np.full(rest.size, -1)
         slot[flat] = np.arange(flat.size)
-        cost, slot = cost.reshape(-1, K), slot.reshape(-1, K)
+        cost, slot = cost.reshape(K, -1), slot.reshape(K, -1)
         # in increasing contact error, the first least cost wins: least (cost, error, expert)
         best_err = e0[cell]
-        pick = np.full(len(cell), -1)
+        pick = np.full(cell.size, -1)
         for j in range(K):
-            win = (cost[:, j] < best) | ((cost[:, j] == best) & (rest[:, j] < best_err))
-            best = np.where(win, cost[:, j], best)
-            best_err = np.where(win, rest[:, j], best_err)
-            pick = np.where(win, slot[:, j], pick)
+            win = (cost[j] < best) | ((cost[j] == best) & (rest[j] < best_err))
+            np.copyto(best, cost[j], where=win)
+            np.copyto(best_err, rest[j], where=win)
+            np.copyto(pick, slot[j], where=win)
         won = np.flatnonzero(pick >= 0)
         j = pick[won]
-        q.reshape(-1, 4)[cell[won]] = qs2[j]
-        contact.reshape(-1)[cell[won]] = rest.reshape(-1)[flat[j]]
-        depth.reshape(-1, 3)[cell[won]] = d2[j]
+        q[:, cell[won]] = qs2[:, j]
+        contact[cell[won]] = rest.reshape(-1)[flat[j]]
+        depth[:, cell[won]] = d2[:, j]
         return d_palm
 
     def _finger_depths(self, roots: Array, cell: Index, q: Array,
                        palm: tuple[Array, Array, Array] | None = None) -> tuple[Array, Array]:
-        """Depths (M, 3) of the three segment capsules of finger postures ``q`` (M, 4) at
-        (pose, finger) cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`), and
-        those of the ``palm`` capsules (coordinate rows a, u and radii) in the same query."""
-        m = len(q)
+        """Depths (3, M) of the three segment capsules of finger postures ``q`` (4, M) at
+        finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`), and those
+        of the ``palm`` capsules (coordinate rows a, u and radii) in the same query."""
+        m = q.shape[1]
         f = roots if m == roots.shape[2] else np.take(roots, cell, axis=2)
-        a, u, r = self.rows.finger_capsules(f, q, cell % 5)
+        a, u, r = self.rows.finger_capsules(f, q, cell // (roots.shape[2] // 5))
         if palm is not None:
             a, u, r = (np.concatenate([x, y], axis=-1) for x, y in zip((a, u, r), palm,
                                                                           strict=True))
         d = self.object.capsule_depths_local(a, u, r)
-        return d[:3 * m].reshape(3, m).T, d[3 * m:]
+        return d[:3 * m].reshape(3, m), d[3 * m:]
