@@ -108,6 +108,19 @@ class SelfOverlap:
             "seg_r": np.broadcast_to(seg_r[None, :, :, None], (5, 5, 3, 1)).reshape(75, 1)
             .astype(f32),
             "seg_fp": fi[fp] * 3 + ki[fp],
+            # the finger segments paired with the palm, their palm pairs (rows of fp), and the
+            # x range of every palm capsule's box grown by the pair's radii
+            "seg_x": np.unique(fi[fp] * 3 + ki[fp]),
+            "fp_of_seg": np.stack([np.flatnonzero(fi[fp] * 3 + ki[fp] == k)
+                                   for k in np.unique(fi[fp] * 3 + ki[fp])]),
+            "slab_lo": np.array([(palm.min(1)[pairs[fp, 1], 0] - margin[fp])[fi[fp] * 3 + ki[fp]
+                                                                           == k].min()
+                                 for k in np.unique(fi[fp] * 3 + ki[fp])])[:, None]
+            .astype(f32) - CULL_SLACK_M,
+            "slab_hi": np.array([(palm.max(1)[pairs[fp, 1], 0] + margin[fp])[fi[fp] * 3 + ki[fp]
+                                                                           == k].max()
+                                 for k in np.unique(fi[fp] * 3 + ki[fp])])[:, None]
+            .astype(f32) + CULL_SLACK_M,
             "palm_lo": (palm.min(1)[pairs[fp, 1]] - margin[fp][:, None] - CULL_SLACK_M)
             .T[:, :, None].astype(f32),
             "palm_hi": (palm.max(1)[pairs[fp, 1]] + margin[fp][:, None] + CULL_SLACK_M)
@@ -176,10 +189,21 @@ class SelfOverlap:
                             -np.maximum(dist[:, :, :3], dist[:, :, 1:])).reshape(75, n)
         beyond -= t["seg_r"]
         apart = (beyond[t["row_j"]] > t["r_i"]) | (beyond[t["row_i"]] > t["r_j"])
-        # 2. finger capsules and the palm capsules' boxes, (3, F, N) per coordinate
-        seg_lo = np.minimum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
-        seg_hi = np.maximum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)[:, t["seg_fp"]]
-        off_palm = ((seg_lo > t["palm_hi"]) | (seg_hi < t["palm_lo"])).any(axis=0)
+        # 2. finger capsules and the palm capsules' boxes: first beyond the palm's slab in x
+        # (every palm capsule's box has the same x range), then each box in full
+        seg_lo = np.minimum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)
+        seg_hi = np.maximum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)
+        near_x = ((seg_lo[0, t["seg_x"]] <= t["slab_hi"])
+                  & (seg_hi[0, t["seg_x"]] >= t["slab_lo"]))  # (S, N)
+        off_palm = np.ones((len(t["fp"]), n), dtype=bool)
+        s_, j = np.divmod(np.flatnonzero(near_x), n)
+        if s_.size:
+            rows = t["fp_of_seg"][s_]  # (M, 4): the pairs of each segment left
+            seg = (t["seg_x"][s_] * n + j)[:, None]
+            lo = seg_lo.reshape(3, -1)[:, seg]  # (3, M, 1)
+            hi = seg_hi.reshape(3, -1)[:, seg]
+            off = ((lo > t["palm_hi"][:, rows, 0]) | (hi < t["palm_lo"][:, rows, 0])).any(0)
+            off_palm[rows, j[:, None]] = off
         return apart, off_palm
 
     def _overlap(self, pts: Array, pair: NDArray[np.intp], j: NDArray[np.intp],
@@ -195,9 +219,8 @@ class SelfOverlap:
         def ends(cap: NDArray[np.intp]) -> tuple[Rows, Rows]:
             f, k = np.divmod(cap - N_PALM, 3)
             start = (f * 4 + k) * n + j
-            p0 = tuple(flat[c].take(start).astype(float) for c in range(3))
-            p1 = tuple(flat[c].take(start + n).astype(float) for c in range(3))
-            return p0, tuple(y - x for x, y in zip(p0, p1, strict=True))
+            p0 = flat.take(start, axis=1).astype(float)
+            return tuple(p0), tuple(flat.take(start + n, axis=1).astype(float) - p0)
 
         a0, da = ends(ci)
         if palm:
