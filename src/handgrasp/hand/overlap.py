@@ -93,10 +93,17 @@ class SelfOverlap:
         ff = np.flatnonzero(both)
         fp = np.flatnonzero(~both)
         margin = radii[pairs].sum(-1)
-        palm = v.palm_H  # (4, 2, 3)
         R = hand.root2hand[:, :3, :3]
         seg_r = radii[N_PALM:].reshape(5, 3)
         f32 = np.float32
+        # palm pairs: each finger segment paired with the palm, its pairs (rows of fp), the
+        # bounding box of each pair's palm capsule grown by both radii, and their union in x
+        seg = fi[fp] * 3 + ki[fp]
+        segs = np.unique(seg)
+        of_seg = np.stack([np.flatnonzero(seg == k) for k in segs])  # (S, 4)
+        box_lo = v.palm_H.min(1)[pairs[fp, 1]] - margin[fp][:, None] - CULL_SLACK_M  # (P, 3)
+        box_hi = v.palm_H.max(1)[pairs[fp, 1]] + margin[fp][:, None] + CULL_SLACK_M
+        f, k = np.divmod(segs, 3)
         t = {
             "ff": ff, "fp": fp,
             # rows of the (plane of finger f, capsule k of finger g) table for each pair: its
@@ -107,30 +114,17 @@ class SelfOverlap:
             "r_j": radii[pairs[ff, 1]].astype(f32)[:, None] + CULL_SLACK_M,
             "seg_r": np.broadcast_to(seg_r[None, :, :, None], (5, 5, 3, 1)).reshape(75, 1)
             .astype(f32),
-            "seg_fp": fi[fp] * 3 + ki[fp],
-            # the finger segments paired with the palm, their palm pairs (rows of fp), and the
-            # x range of every palm capsule's box grown by the pair's radii
-            "seg_x": np.unique(fi[fp] * 3 + ki[fp]),
-            "fp_of_seg": np.stack([np.flatnonzero(fi[fp] * 3 + ki[fp] == k)
-                                   for k in np.unique(fi[fp] * 3 + ki[fp])]),
-            "slab_lo": np.array([(palm.min(1)[pairs[fp, 1], 0] - margin[fp])[fi[fp] * 3 + ki[fp]
-                                                                           == k].min()
-                                 for k in np.unique(fi[fp] * 3 + ki[fp])])[:, None]
-            .astype(f32) - CULL_SLACK_M,
-            "slab_hi": np.array([(palm.max(1)[pairs[fp, 1], 0] + margin[fp])[fi[fp] * 3 + ki[fp]
-                                                                           == k].max()
-                                 for k in np.unique(fi[fp] * 3 + ki[fp])])[:, None]
-            .astype(f32) + CULL_SLACK_M,
-            "palm_lo": (palm.min(1)[pairs[fp, 1]] - margin[fp][:, None] - CULL_SLACK_M)
-            .T[:, :, None].astype(f32),
-            "palm_hi": (palm.max(1)[pairs[fp, 1]] + margin[fp][:, None] + CULL_SLACK_M)
-            .T[:, :, None].astype(f32),
+            "palm_joint": f * 4 + k,  # (S,): the segment's first joint (finger, joint) row
+            "palm_pairs": of_seg,
+            "slab_lo": box_lo[of_seg, 0].min(1)[:, None].astype(f32),
+            "slab_hi": box_hi[of_seg, 0].max(1)[:, None].astype(f32),
+            "box_lo": box_lo.T.astype(f32), "box_hi": box_hi.T.astype(f32),  # (3, P)
             "root_o": hand.root2hand[:, :3, 3].T[:, :, None, None].astype(f32),  # (3, 5, 1, 1)
             "root_x": R[:, :, 0].T[:, :, None].astype(f32),  # (3, 5, 1): columns of root2hand
             "root_y": R[:, :, 1].T[:, :, None].astype(f32),
             "root_z": R[:, :, 2].T[:, :, None, None].astype(f32),
             "lengths": hand.segment_lengths.T[:, :, None].astype(f32),  # (3, 5, 1)
-            "palm_ends": palm.transpose(2, 0, 1),  # (3, 4, 2)
+            "palm_ends": v.palm_H.transpose(2, 0, 1),  # (3, 4, 2)
         }
         object.__setattr__(self, "tables", t)
 
@@ -189,21 +183,25 @@ class SelfOverlap:
                             -np.maximum(dist[:, :, :3], dist[:, :, 1:])).reshape(75, n)
         beyond -= t["seg_r"]
         apart = (beyond[t["row_j"]] > t["r_i"]) | (beyond[t["row_i"]] > t["r_j"])
-        # 2. finger capsules and the palm capsules' boxes: first beyond the palm's slab in x
-        # (every palm capsule's box has the same x range), then each box in full
-        seg_lo = np.minimum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)
-        seg_hi = np.maximum(pts[:, :, :3], pts[:, :, 1:]).reshape(3, 15, n)
-        near_x = ((seg_lo[0, t["seg_x"]] <= t["slab_hi"])
-                  & (seg_hi[0, t["seg_x"]] >= t["slab_lo"]))  # (S, N)
-        off_palm = np.ones((len(t["fp"]), n), dtype=bool)
-        s_, j = np.divmod(np.flatnonzero(near_x), n)
-        if s_.size:
-            rows = t["fp_of_seg"][s_]  # (M, 4): the pairs of each segment left
-            seg = (t["seg_x"][s_] * n + j)[:, None]
-            lo = seg_lo.reshape(3, -1)[:, seg]  # (3, M, 1)
-            hi = seg_hi.reshape(3, -1)[:, seg]
-            off = ((lo > t["palm_hi"][:, rows, 0]) | (hi < t["palm_lo"][:, rows, 0])).any(0)
-            off_palm[rows, j[:, None]] = off
+        # 2. finger capsules and the palm capsules' boxes: first beyond the boxes' union in x
+        # (for each segment paired with the palm), then each box in full
+        x = pts[0].reshape(20, n)
+        x0, x1 = x[t["palm_joint"]], x[t["palm_joint"] + 1]  # (S, N)
+        near = ((np.minimum(x0, x1) <= t["slab_hi"]) & (np.maximum(x0, x1) >= t["slab_lo"]))
+        off_palm = np.ones(len(t["fp"]) * n, dtype=bool)
+        k, j = np.divmod(np.flatnonzero(near), n)
+        if k.size:
+            start = t["palm_joint"][k] * n + j
+            flat = pts.reshape(3, -1)
+            e0, e1 = flat.take(start, axis=1), flat.take(start + n, axis=1)  # (3, M)
+            lo, hi = np.minimum(e0, e1)[:, :, None], np.maximum(e0, e1)[:, :, None]
+            rows = t["palm_pairs"][k]  # (M, 4)
+            box_lo = t["box_lo"].take(rows, axis=1)  # (3, M, 4)
+            box_hi = t["box_hi"].take(rows, axis=1)
+            off = ((lo[0] > box_hi[0]) | (hi[0] < box_lo[0]) | (lo[1] > box_hi[1])
+                   | (hi[1] < box_lo[1]) | (lo[2] > box_hi[2]) | (hi[2] < box_lo[2]))
+            off_palm[rows * n + j[:, None]] = off
+        off_palm = off_palm.reshape(-1, n)
         return apart, off_palm
 
     def _overlap(self, pts: Array, pair: NDArray[np.intp], j: NDArray[np.intp],

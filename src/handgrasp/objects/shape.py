@@ -178,7 +178,8 @@ class SolidBase:
             return np.maximum(radius - self._min_sdf_segments(a, u, radius), 0.0)
         if near.size:
             r = radius[near]
-            out[near] = np.maximum(r - self._min_sdf_segments(a[:, near], u[:, near], r), 0.0)
+            out[near] = np.maximum(r - self._min_sdf_segments(
+                np.take(a, near, axis=1), np.take(u, near, axis=1), r), 0.0)
         return out
 
     # --- geometry for drawing, export and sampling ----------------------------------------
