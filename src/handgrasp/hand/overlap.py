@@ -12,8 +12,10 @@ gives the same numbers from joint angles while measuring only the pairs that can
    lies so beyond the other's plane.
 2. *The palm's boxes.* A finger capsule whose two ends lie beyond the same face of a palm
    capsule's bounding box (in the hand frame H, grown by both radii) cannot meet it.
-3. The pairs left (on grasps near the built-in objects' reference postures, about 12 of the
-   130 a posture) get the exact segment distance (:func:`segment_distance_xyz`).
+3. *Bounding spheres.* Finger-finger pairs left whose capsules' centres lie farther apart than
+   their half lengths and radii together cannot meet.
+4. The pairs left (on grasps near the built-in objects' reference postures, 3-6 of the 130 a
+   posture) get the exact segment distance (:func:`segment_distance_xyz`).
 
 Self-penetration does not depend on the hand pose: everything works in H. Arrays are
 coordinate-major (rows of postures), so each step is a NumPy call on contiguous rows. The
@@ -114,6 +116,12 @@ class SelfOverlap:
             "r_j": radii[pairs[ff, 1]].astype(f32)[:, None] + CULL_SLACK_M,
             "seg_r": np.broadcast_to(seg_r[None, :, :, None], (5, 5, 3, 1)).reshape(75, 1)
             .astype(f32),
+            # the finger-finger pairs' capsules (finger, segment) and their bounding spheres'
+            # reach (half the length plus the radius), both doubled and squared
+            "cap_i": fi[ff] * 3 + ki[ff], "cap_j": fj[ff] * 3 + kj[ff],
+            "reach2": (((hand.segment_lengths + 2 * seg_r)[fi[ff], ki[ff]]
+                        + (hand.segment_lengths + 2 * seg_r)[fj[ff], kj[ff]]
+                        + 2 * CULL_SLACK_M) ** 2).astype(f32),
             "palm_joint": f * 4 + k,  # (S,): the segment's first joint (finger, joint) row
             "palm_pairs": of_seg,
             "slab_lo": box_lo[of_seg, 0].min(1)[:, None].astype(f32),
@@ -140,6 +148,13 @@ class SelfOverlap:
         t = self.tables
         for rows, mask, palm in ((t["ff"], apart, False), (t["fp"], off_palm, True)):
             k, j = np.divmod(np.flatnonzero(~mask), n)
+            if not palm and k.size:  # 3. the capsules' bounding spheres
+                centre = (pts[:, :, :3] + pts[:, :, 1:]).reshape(3, -1)  # twice the centres
+                gap = centre.take(t["cap_i"][k] * n + j, axis=1) - centre.take(
+                    t["cap_j"][k] * n + j, axis=1)
+                close = np.flatnonzero(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2]
+                                       <= t["reach2"][k])
+                k, j = k[close], j[close]
             if k.size:
                 pair = rows[k]
                 out[pair * n + j] = self._overlap(pts, pair, j, palm)

@@ -265,7 +265,8 @@ class SolidGraspEvaluator:
         c2 = cell[col]
         base = ((finger[c2] * K + k) * 4) * n + pose[c2]
         qs2 = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])
-        d2, _ = self._finger_depths(roots, c2, qs2)
+        d2, _ = self._finger_depths(roots, c2, qs2, bar=(best[col] - rest.reshape(-1)[flat])
+                                    / w_pen)
         cost = np.full(rest.size, np.inf)
         cost[flat] = rest.reshape(-1)[flat] + w_pen * d2.sum(0)
         slot = np.full(rest.size, -1)
@@ -287,15 +288,36 @@ class SolidGraspEvaluator:
         return d_palm
 
     def _finger_depths(self, roots: Array, cell: Index, q: Array,
-                       palm: tuple[Array, Array, Array] | None = None) -> tuple[Array, Array]:
+                       palm: tuple[Array, Array, Array] | None = None,
+                       bar: Array | None = None) -> tuple[Array, Array]:
         """Depths (3, M) of the three segment capsules of finger postures ``q`` (4, M) at
         finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`), and those
-        of the ``palm`` capsules (coordinate rows a, u and radii) in the same query."""
+        of the ``palm`` capsules (coordinate rows a, u and radii) in the same query.
+
+        With ``bar`` (M,), a posture whose summed depth must stay below it to matter: one
+        whose distal capsule's pad end alone is deeper (a lower bound of that capsule's depth:
+        the signed distance at one of its points) is answered ``inf`` without the capsule
+        search."""
         m = q.shape[1]
         f = roots if m == roots.shape[2] else np.take(roots, cell, axis=2)
         a, u, r = self.rows.finger_capsules(f, q, cell // (roots.shape[2] // 5))
+        keep = None
+        if bar is not None:
+            tip = a[:, 2 * m:] + u[:, 2 * m:]
+            keep = np.flatnonzero(r[2 * m:] - self.object._sdf_xyz(tip[0], tip[1], tip[2])
+                                  <= bar)
+            if keep.size == m:
+                keep = None
+            else:
+                rows = np.concatenate([keep, keep + m, keep + 2 * m])
+                a, u, r = np.take(a, rows, axis=1), np.take(u, rows, axis=1), r[rows]
         if palm is not None:
             a, u, r = (np.concatenate([x, y], axis=-1) for x, y in zip((a, u, r), palm,
                                                                           strict=True))
+        mk = m if keep is None else keep.size
         d = self.object.capsule_depths_local(a, u, r)
-        return d[:3 * m].reshape(3, m), d[3 * m:]
+        if keep is None:
+            return d[:3 * mk].reshape(3, mk), d[3 * mk:]
+        out = np.full((3, m), np.inf)
+        out[:, keep] = d[:3 * mk].reshape(3, mk)
+        return out, d[3 * mk:]
