@@ -304,8 +304,7 @@ class SolidGraspEvaluator:
         keep = None
         if bar is not None:
             tip = a[:, 2 * m:] + u[:, 2 * m:]
-            keep = np.flatnonzero(r[2 * m:] - self.object._sdf_xyz(tip[0], tip[1], tip[2])
-                                  <= bar)
+            keep = np.flatnonzero(r[2 * m:] - self.object._sdf_rows(tip) <= bar)
             if keep.size == m:
                 keep = None
             else:

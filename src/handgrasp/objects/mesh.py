@@ -182,13 +182,13 @@ class MeshObject(SolidBase):
         d, n = self.grid.distance_normal(p)
         return p - d[..., None] * n
 
-    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
-        return self.grid.distance_xyz(x, y, z)
+    def _sdf_rows(self, p: Array) -> Array:
+        return self.grid.distance_rows(p)
 
     def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
         """:func:`min_sampled` on the grid's interpolant and its gradient (the midpoint test of
         :meth:`capsule_depths_local` has already dropped the capsules that cannot touch)."""
-        return min_sampled(self.grid.distance_slope_xyz, a, u, CAPSULE_SAMPLES, CAPSULE_STEPS)
+        return min_sampled(self.grid.distance_slope_rows, a, u, CAPSULE_SAMPLES, CAPSULE_STEPS)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return self._bound  # type: ignore[attr-defined]

@@ -80,41 +80,38 @@ class Box(SolidBase):
     def volume_m3(self) -> float:
         return float(np.prod(self.size_m))
 
-    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops.
+    # The hot path (capsules) works on coordinate rows (3, N): about 3x faster than (N, 3).
     def _sdf_local(self, p: Array) -> Array:
-        q = p.reshape(-1, 3)
-        return self._sdf_xyz(q[:, 0], q[:, 1], q[:, 2]).reshape(p.shape[:-1])
+        return self._sdf_rows(p.reshape(-1, 3).T).reshape(p.shape[:-1])
 
-    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
-        ex, ey, ez = (0.5 * self.size_m).tolist()
-        qx, qy, qz = np.abs(x) - ex, np.abs(y) - ey, np.abs(z) - ez
-        ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-        return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
-            np.maximum(qx, np.maximum(qy, qz)), 0.0)
+    def _half_rows(self, dtype: np.dtype) -> Array:
+        return (0.5 * self.size_m).astype(dtype)[:, None]
 
-    def _sdf_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
-                       uz: Array) -> tuple[Array, Array]:
+    def _sdf_rows(self, p: Array) -> Array:
+        q = np.abs(p) - self._half_rows(p.dtype)
+        o = np.maximum(q, 0.0)
+        return np.sqrt((o * o).sum(0)) + np.minimum(q.max(0), 0.0)
+
+    def _sdf_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
         """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
-        dotted with u), in the dtype of the rows.
+        dotted with u) at points p (3, N), in their dtype.
 
         Outside, the offset from the closest point ``g = p - clip(p, -e, e)`` gives both:
         ``d = |g|``, slope ``g · u / |g|``. The points inside (``g = 0``; few along a grasp's
         capsules) take ``d = max_k (|p_k| - e_k)`` and the slope of that face, apart."""
-        ex, ey, ez = (0.5 * self.size_m).tolist()
-        gx, gy, gz = x - np.clip(x, -ex, ex), y - np.clip(y, -ey, ey), z - np.clip(z, -ez, ez)
-        d = np.sqrt(gx * gx + gy * gy + gz * gz)
-        s = (gx * ux + gy * uy + gz * uz) / np.maximum(d, TINY)
+        e = self._half_rows(p.dtype)
+        g = p - np.minimum(np.maximum(p, -e), e)
+        d = np.sqrt((g * g).sum(0))
+        s = (g * u).sum(0) / np.maximum(d, TINY)
         inside = np.flatnonzero(d == 0.0)
         if inside.size:
-            xi, yi, zi = x[inside], y[inside], z[inside]
-            qx, qy, qz = np.abs(xi) - ex, np.abs(yi) - ey, np.abs(zi) - ez
-            d[inside] = np.maximum(qx, np.maximum(qy, qz))
+            pi, ui = p[:, inside], u[:, inside]
+            q = np.abs(pi) - e
+            d[inside] = q.max(0)
             # the nearest face (first axis on ties); u along its outward direction sign(p_k)
-            face_x = (qx >= qy) & (qx >= qz)
-            face_y = ~face_x & (qy >= qz)
-            s[inside] = np.where(face_x, np.copysign(ux[inside], xi * ux[inside]), np.where(
-                face_y, np.copysign(uy[inside], yi * uy[inside]),
-                np.copysign(uz[inside], zi * uz[inside])))
+            face = np.argmax(q, axis=0)
+            k = np.arange(inside.size)
+            s[inside] = np.copysign(ui[face, k], pi[face, k] * ui[face, k])
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
@@ -144,7 +141,7 @@ class Box(SolidBase):
         return np.where(inside, on_face, np.clip(p, -e, e))
 
     def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_slope_xyz, a, u, radius)
+        return min_convex(self._sdf_slope_rows, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(np.linalg.norm(self.half))
@@ -196,41 +193,41 @@ class Cylinder(SolidBase):
         rho, radial = self._radial(p)
         return rho - self.radius_m, np.abs(p[..., 2]) - 0.5 * self.height_m, radial
 
-    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops
+    # The hot path (capsules) works on coordinate rows (3, N): about 3x faster than (N, 3)
     # (and sqrt(x² + y²), not hypot: NumPy's hypot is 5-10x slower than the three ops).
     def _sdf_local(self, p: Array) -> Array:
-        q = p.reshape(-1, 3)
-        return self._sdf_xyz(q[:, 0], q[:, 1], q[:, 2]).reshape(p.shape[:-1])
+        return self._sdf_rows(p.reshape(-1, 3).T).reshape(p.shape[:-1])
 
-    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
-        qr = np.sqrt(x * x + y * y) - self.radius_m
-        qz = np.abs(z) - 0.5 * self.height_m
+    def _sdf_rows(self, p: Array) -> Array:
+        xy = p[:2]
+        qr = np.sqrt((xy * xy).sum(0)) - self.radius_m
+        qz = np.abs(p[2]) - 0.5 * self.height_m
         rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
         return np.sqrt(rp * rp + zp * zp) + np.minimum(np.maximum(qr, qz), 0.0)
 
-    def _sdf_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
-                       uz: Array) -> tuple[Array, Array]:
+    def _sdf_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
         """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
         dotted with u; on the axis the radial part is 0, a subgradient of the distance from
-        the axis), in the dtype of the rows.
+        the axis) at points p (3, N), in their dtype.
 
         Outside, in the (radial, axial) half-plane the offset from the closest point
         ``(max(rho - r, 0), z - clip(z, -h/2, h/2))`` gives both; the points inside (few along
         a grasp's capsules) take ``max(rho - r, |z| - h/2)`` and that part's slope, apart."""
         R, h = self.radius_m, 0.5 * self.height_m
-        rho = np.sqrt(x * x + y * y)
+        xy, z = p[:2], p[2]
+        rho = np.sqrt((xy * xy).sum(0))
         gr = np.maximum(rho - R, 0.0)
-        gz = z - np.clip(z, -h, h)
+        gz = z - np.minimum(np.maximum(z, -h), h)
         d = np.sqrt(gr * gr + gz * gz)
-        s_radial = (x * ux + y * uy) / np.maximum(rho, TINY)
-        s = (gr * s_radial + gz * uz) / np.maximum(d, TINY)
+        s_radial = (xy * u[:2]).sum(0) / np.maximum(rho, TINY)
+        s = (gr * s_radial + gz * u[2]) / np.maximum(d, TINY)
         inside = np.flatnonzero(d == 0.0)
         if inside.size:
             qr, qz = rho[inside] - R, np.abs(z[inside]) - h
             d[inside] = np.maximum(qr, qz)
+            uz = u[2, inside]
             # the nearer of the side wall (it wins ties) and the cap
-            s[inside] = np.where(qr >= qz, s_radial[inside],
-                                 np.copysign(uz[inside], z[inside] * uz[inside]))
+            s[inside] = np.where(qr >= qz, s_radial[inside], np.copysign(uz, z[inside] * uz))
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
@@ -269,7 +266,7 @@ class Cylinder(SolidBase):
         return np.where(inside, inside_c, outside_c)
 
     def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_slope_xyz, a, u, radius)
+        return min_convex(self._sdf_slope_rows, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(math.hypot(self.radius_m, 0.5 * self.height_m))
@@ -316,8 +313,8 @@ class Sphere(SolidBase):
     def _sdf_local(self, p: Array) -> Array:
         return np.sqrt(np.sum(p * p, axis=-1)) - self.radius_m
 
-    def _sdf_xyz(self, x: Array, y: Array, z: Array) -> Array:
-        return np.sqrt(x * x + y * y + z * z) - self.radius_m
+    def _sdf_rows(self, p: Array) -> Array:
+        return np.sqrt((p * p).sum(0)) - self.radius_m
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         return self._sdf_local(p), _unit_or(p, np.array([0.0, 0.0, 1.0]))

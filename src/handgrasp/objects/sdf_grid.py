@@ -158,26 +158,25 @@ class SDFGrid:
             d[outside], g[outside] = self._outside(q[outside])
         return d.reshape(p.shape[:-1]), g.reshape(p.shape)
 
-    def distance_xyz(self, x: Array, y: Array, z: Array) -> Array:
-        """:meth:`distance` at points given by coordinate rows (N,) (the capsule search's
+    def distance_rows(self, p: Array) -> Array:
+        """:meth:`distance` at points given as coordinate rows (3, N) (the capsule search's
         layout)."""
-        d, _, outside = self._trilinear(x, y, z, False)
+        d, _, outside = self._trilinear(p[0], p[1], p[2], False)
         if outside.any():
             k = np.flatnonzero(outside)
-            d[k] = self._outside(np.stack([x[k], y[k], z[k]], -1))[0]
+            d[k] = self._outside(p[:, k].T)[0]
         return d
 
-    def distance_slope_xyz(self, x: Array, y: Array, z: Array, ux: Array, uy: Array,
-                           uz: Array) -> tuple[Array, Array]:
+    def distance_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
         """Interpolated signed distance and the slope along u of the interpolant (the
         gradient of :meth:`distance_gradient` dotted with u), at points and directions given
-        by coordinate rows (N,)."""
-        d, (gx, gy, gz), outside = self._trilinear(x, y, z, True)
-        s = (gx * ux + gy * uy + gz * uz) * (1.0 / self.spacing)
+        as coordinate rows (3, N)."""
+        d, (gx, gy, gz), outside = self._trilinear(p[0], p[1], p[2], True)
+        s = (gx * u[0] + gy * u[1] + gz * u[2]) * (1.0 / self.spacing)
         if outside.any():
             k = np.flatnonzero(outside)
-            d[k], n = self._outside(np.stack([x[k], y[k], z[k]], -1))
-            s[k] = n[:, 0] * ux[k] + n[:, 1] * uy[k] + n[:, 2] * uz[k]
+            d[k], n = self._outside(p[:, k].T)
+            s[k] = (n * u[:, k].T).sum(-1)
         return d, s
 
     def _interpolate(self, q: Array, normal: bool,

@@ -8,9 +8,12 @@ is f at a point of the segment, so they never undershoot the true minimum. Where
 is at least ``r`` (the capsule does not touch) any value >= ``r`` may come back.
 
 The segments come *coordinate-major*: ``a`` and ``u = b - a`` are arrays (3, N) whose rows
-are contiguous x, y and z, and ``f_slope(x, y, z, ux, uy, uz)`` answers f and its slope
-``∇f · u`` along the segment at points given the same way. NumPy works on such 1-d rows about
-3x faster than on (N, 3) arrays, whose every step reduces or broadcasts over an axis of 3.
+are contiguous x, y and z, and ``f_slope(p, u)`` answers f and its slope ``∇f · u`` along the
+segment at points p (3, N). NumPy works on such arrays about 3x faster than on (N, 3) ones,
+whose every step reduces or broadcasts over an axis of 3, and one call covers the three
+coordinates (a dot product is ``(p * u).sum(0)``: two calls). On a grasp's batch the arrays
+are short enough that the number of NumPy calls, not their length, sets the time: the steps
+keep their whole state in one (8, N) array, gathered and updated in one call each.
 
 Both refine a bracket [lo, hi] around a minimum with *tangent steps*: the next point is where
 the tangents of f at lo and hi cross, kept 1 % inside the bracket, and the bracket shrinks to
@@ -43,8 +46,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
-#: f and its slope along u at points: (x, y, z, ux, uy, uz) -> (f, ∇f · u), all (N,).
-FSlope = Callable[[Array, Array, Array, Array, Array, Array], tuple[Array, Array]]
+#: f and its slope along u at points: (p (3, N), u (3, N)) -> (f (N,), ∇f · u (N,)).
+FSlope = Callable[[Array, Array], tuple[Array, Array]]
 
 #: Most tangent steps of :func:`min_convex` after the two ends.
 CONVEX_STEPS = 12
@@ -67,17 +70,9 @@ def point_segment_distance(point: Array, a: Array, b: Array) -> Array:
 def origin_segment_distance(a: Array, u: Array) -> Array:
     """Distance from the origin to segments ``a + t u``, t in [0, 1], coordinate-major
     (3, N) -> (N,)."""
-    ax, ay, az = a
-    ux, uy, uz = u
-    uu = ux * ux + uy * uy + uz * uz
-    t = -(ax * ux + ay * uy + az * uz) / np.maximum(uu, 1e-30)
-    t = np.minimum(np.maximum(t, 0.0), 1.0)
-    x, y, z = ax + t * ux, ay + t * uy, az + t * uz
-    return np.sqrt(x * x + y * y + z * z)
-
-
-def _at(f_slope: FSlope, a: Array, u: Array, t: Array | float) -> tuple[Array, Array]:
-    return f_slope(a[0] + t * u[0], a[1] + t * u[1], a[2] + t * u[2], u[0], u[1], u[2])
+    t = -(a * u).sum(0) / np.maximum((u * u).sum(0), 1e-30)
+    p = a + np.minimum(np.maximum(t, 0.0), 1.0) * u
+    return np.sqrt((p * p).sum(0))
 
 
 def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = CONVEX_TOL_M,
@@ -103,47 +98,45 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
     min_f : array, shape (N,)
     """
     n = a.shape[1]
-    ends = np.concatenate([a, a + u], axis=1)
     uu = np.concatenate([u, u], axis=1)
-    f, s = f_slope(ends[0], ends[1], ends[2], uu[0], uu[1], uu[2])  # both ends in one call
+    f, s = f_slope(np.concatenate([a, a + u], axis=1), uu)  # both ends in one call
     f0, f1, s0, s1 = f[:n], f[n:], s[:n], s[n:]
     out = np.minimum(f0, f1)
     open_ = np.flatnonzero((s0 < 0.0) & (s1 > 0.0))  # else the minimum is at an end
     if open_.size == 0:
         return out
-    # a segment settles once its bound reaches its radius or its least value; its answer is
-    # kept from then on (so it depends on its own steps only, not on the other segments')
-    lo, hi = np.zeros(open_.size, a.dtype), np.ones(open_.size, a.dtype)
-    f_lo, f_hi, s_lo, s_hi = f0[open_], f1[open_], s0[open_], s1[open_]
-    best, r = out[open_], radius[open_]
-    (ax, ay, az), (ux, uy, uz) = np.take(a, open_, axis=1), np.take(u, open_, axis=1)
+    # the state of the open segments, one row each: the bracket's ends (t, f, slope), the least
+    # f found and the radius; a segment settles once its bound reaches its radius or its least
+    # value, and its answer is kept from then on (it depends on its own steps only)
+    state = np.empty((8, open_.size), a.dtype)
+    state[0], state[3] = 0.0, 1.0
+    state[1], state[2], state[4], state[5] = f0[open_], s0[open_], f1[open_], s1[open_]
+    state[6], state[7] = out[open_], radius[open_]
+    seg = np.concatenate([a, u]).take(open_, axis=1)  # (6, M): a, u
     for step in range(steps + 1):
+        lo, f_lo, s_lo, hi, f_hi, s_hi, best, r = state
         # the tangents at lo and hi cross at t (s_lo <= 0 < s_hi: inside [lo, hi]); by
         # convexity f >= their crossing value on [lo, hi], where the minimum lies
         t = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
         bound = f_lo + s_lo * (t - lo)
         go = (bound < r) & (best - bound > tol)
         if step == steps or not go.all():
-            settled = ~go
-            out[open_[settled]] = best[settled]
+            out[open_[~go]] = best[~go]
             if step == steps or not go.any():
                 break
-            go = np.flatnonzero(go)  # the segments still open go on
-            open_, lo, hi, f_lo, f_hi, s_lo, s_hi, best, r, t = (
-                x[go] for x in (open_, lo, hi, f_lo, f_hi, s_lo, s_hi, best, r, t))
-            ax, ay, az, ux, uy, uz = (x[go] for x in (ax, ay, az, ux, uy, uz))
+            keep = np.flatnonzero(go)  # the segments still open go on
+            open_, state, seg, t = open_[keep], state.take(keep, axis=1), seg.take(keep,
+                                                                               axis=1), t[keep]
+            lo, f_lo, s_lo, hi, f_hi, s_hi, best, r = state
         margin = 0.01 * (hi - lo)
         t = np.minimum(np.maximum(t, lo + margin), hi - margin)
-        f, s = f_slope(ax + t * ux, ay + t * uy, az + t * uz, ux, uy, uz)
-        np.minimum(best, f, out=best)
-        rising = s > 0.0  # the minimum lies in [lo, t]; else in [t, hi]
-        falling = ~rising
-        np.copyto(hi, t, where=rising)
-        np.copyto(f_hi, f, where=rising)
-        np.copyto(s_hi, s, where=rising)
-        np.copyto(lo, t, where=falling)
-        np.copyto(f_lo, f, where=falling)
-        np.copyto(s_lo, s, where=falling)
+        new = np.empty((3, t.size), a.dtype)
+        new[0] = t
+        new[1], new[2] = f_slope(seg[:3] + t * seg[3:], seg[3:])
+        np.minimum(best, new[1], out=best)
+        rising = new[2] > 0.0  # the minimum lies in [lo, t]; else in [t, hi]
+        np.copyto(state[3:6], new, where=rising)
+        np.copyto(state[0:3], new, where=~rising)
     return out
 
 
@@ -157,7 +150,7 @@ def _tangent_steps(f_slope: FSlope, a: Array, u: Array, lo: Array, hi: Array, f_
         crossing = (s_lo < 0) & (s_hi > 0) & np.isfinite(t)
         t = np.where(crossing, np.clip(t, lo + 0.01 * width, hi - 0.01 * width),
                      lo + 0.5 * width)
-        f, s = _at(f_slope, a, u, t)
+        f, s = f_slope(a + t * u, u)
         best = np.minimum(best, f)
         rising = s > 0
         hi, f_hi, s_hi = np.where(rising, t, hi), np.where(rising, f, f_hi), np.where(
@@ -188,9 +181,7 @@ def min_sampled(f_slope: FSlope, a: Array, u: Array, samples: int, steps: int) -
     """
     n = a.shape[1]
     t = np.linspace(0.0, 1.0, samples, dtype=a.dtype)[:, None]  # sample-major: rows of N
-    ux, uy, uz = u
-    f, s = f_slope((a[0] + t * ux).ravel(), (a[1] + t * uy).ravel(), (a[2] + t * uz).ravel(),
-                   np.tile(ux, samples), np.tile(uy, samples), np.tile(uz, samples))
+    f, s = f_slope((a[:, None] + t * u[:, None]).reshape(3, -1), np.tile(u, samples))
     f, s = f.reshape(samples, n), s.reshape(samples, n)
     f0, f1, s0, s1 = f[:-1], f[1:], s[:-1], s[1:]
     t0, t1 = t[:-1], t[1:]

@@ -64,7 +64,7 @@ class SolidBase:
     """W-frame queries of a shape from its local (frame O) methods.
 
     Subclasses are frozen dataclasses with a ``pose`` field and define ``_sdf_local``,
-    ``_sdf_xyz`` (the same on coordinate rows), ``_sdf_normal_local`` (signed distance and
+    ``_sdf_rows`` (the same on coordinate rows), ``_sdf_normal_local`` (signed distance and
     unit outward normal at the closest surface point), ``_closest_local``,
     ``_min_sdf_segments`` (the capsule core), ``_bounding_local``, ``_mesh_local``,
     ``_sample_local``, ``_spec`` and ``volume_m3``.
@@ -169,9 +169,8 @@ class SolidBase:
         -------
         depth : array, shape (N,), metres, >= 0
         """
-        ux, uy, uz = u
-        half = 0.5 * np.sqrt(ux * ux + uy * uy + uz * uz)
-        mid = self._sdf_xyz(a[0] + 0.5 * ux, a[1] + 0.5 * uy, a[2] + 0.5 * uz)
+        half = 0.5 * np.sqrt((u * u).sum(0))
+        mid = self._sdf_rows(a + 0.5 * u)
         near = np.flatnonzero(mid - half - self.prune_margin_m < radius)
         out = np.zeros(radius.shape, radius.dtype)
         if near.size == radius.size:
@@ -224,9 +223,8 @@ class SolidBase:
     def _closest_local(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
         raise NotImplementedError
 
-    def _sdf_xyz(self, x: NDArray[np.float64], y: NDArray[np.float64],
-                 z: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Signed distance at points given by coordinate rows (N,) in O."""
+    def _sdf_rows(self, p: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Signed distance at points given as coordinate rows (3, N) in O."""
         raise NotImplementedError
 
     def _min_sdf_segments(self, a: NDArray[np.float64], u: NDArray[np.float64],
