@@ -203,6 +203,10 @@ def test_batched_culled_evaluation_equals_a_plain_one(name):
         assert_close(d.self_penetration, overlap, atol=1e-7, what="self-penetration")
         assert_close(d.total, d.contact_errors.sum(-1) + rest, atol=1e-6, what="E")
         assert by_part.max() > 1e-3 and overlap.max() > 1e-4  # the terms are exercised
+        for k in range(8):  # one pose alone: the same (batches of any size take every path)
+            one = ev.details(poses[k])
+            assert_close(one.total, d.total[k], atol=1e-6, what="one pose")
+            assert_close(one.depth_by_part, d.depth_by_part[k], atol=1e-6, what="one pose")
 
 
 def test_idle_fingers_keep_out_of_the_object():

@@ -232,32 +232,38 @@ class SolidGraspEvaluator:
         e0, k0 = e0.reshape(-1), k0.reshape(-1)
         finger = np.repeat(np.arange(5), n)
         pose = np.tile(np.arange(n), 5)
-        involved = self.involved[finger] & np.isfinite(e0)
-        cell = np.flatnonzero(involved) if not involved.all() else np.arange(5 * n)
+        every_finger = bool(self.involved.all())
+        all_cells = every_finger and bool(np.isfinite(e0).all())
+        if all_cells:  # the usual case: no masks to apply
+            cell, rows = np.arange(5 * n), slice(None)
+        else:
+            cell = rows = np.flatnonzero(self.involved[finger] & np.isfinite(e0))
         base = ((finger[cell] * K + k0[cell]) * 4) * n + pose[cell]  # joint 0 of each choice
         qs = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])  # (4, M)
-        idle_cell = np.flatnonzero(~self.involved[finger])
         c = len(self.idle)
-        qs_idle = self.idle[:, finger[idle_cell]].transpose(2, 0, 1).reshape(4, -1)  # (4, C M)
-        every = np.concatenate([cell, np.tile(idle_cell, c)]) if idle_cell.size else cell
-        q_all = np.concatenate([qs, qs_idle], axis=1) if idle_cell.size else qs
-        d, d_palm = self._finger_depths(roots, every, q_all, palm)  # (3, M + C M')
-        d, d_idle = d[:, :len(cell)], d[:, len(cell):]
-        best = e0[cell] + w_pen * d.sum(0)
-        q[:, cell] = qs
-        contact[cell] = e0[cell]
-        depth[:, cell] = d
-        if idle_cell.size:  # idle fingers: the fixed posture that penetrates least
+        if every_finger:
+            d, d_palm = self._finger_depths(roots, None if all_cells else cell, qs, palm)
+        else:
+            idle_cell = np.flatnonzero(~self.involved[finger])
+            qs_idle = self.idle[:, finger[idle_cell]].transpose(2, 0, 1).reshape(4, -1)
+            d, d_palm = self._finger_depths(roots, np.concatenate([cell, np.tile(idle_cell, c)]),
+                                            np.concatenate([qs, qs_idle], axis=1), palm)
+            d, d_idle = d[:, :len(cell)], d[:, len(cell):]
+            # idle fingers: the fixed posture (of C) that penetrates least
             pick = np.argmin(d_idle.sum(0).reshape(c, -1), axis=0)
             m = np.arange(idle_cell.size)
             q[:, idle_cell] = qs_idle.reshape(4, c, -1)[:, pick, m]
             depth[:, idle_cell] = d_idle.reshape(3, c, -1)[:, pick, m]
+        best = e0[rows] + w_pen * d.sum(0)
+        q[:, rows] = qs
+        contact[rows] = e0[rows]
+        depth[:, rows] = d
         if K == 1 or cell.size == 0:
             return d_palm
         # 2. every other expert that can still win: its contact error below the best cost
-        rest = err.transpose(1, 0, 2).reshape(K, -1)[:, cell]  # (K, M), inf for unused slots
+        rest = err.transpose(1, 0, 2).reshape(K, -1)[:, rows]  # (K, M), inf for unused slots
         may = rest < best
-        may[k0[cell], np.arange(cell.size)] = False
+        may.reshape(-1)[k0[cell] * cell.size + np.arange(cell.size)] = False
         flat = np.flatnonzero(may)
         if flat.size == 0:
             return d_palm
@@ -273,7 +279,7 @@ class SolidGraspEvaluator:
         slot[flat] = np.arange(flat.size)
         cost, slot = cost.reshape(K, -1), slot.reshape(K, -1)
         # in increasing contact error, the first least cost wins: least (cost, error, expert)
-        best_err = e0[cell]
+        best_err = e0[rows]
         pick = np.full(cell.size, -1)
         for j in range(K):
             win = (cost[j] < best) | ((cost[j] == best) & (rest[j] < best_err))
@@ -287,20 +293,24 @@ class SolidGraspEvaluator:
         depth[:, cell[won]] = d2[:, j]
         return d_palm
 
-    def _finger_depths(self, roots: Array, cell: Index, q: Array,
+    def _finger_depths(self, roots: Array, cell: Index | None, q: Array,
                        palm: tuple[Array, Array, Array] | None = None,
                        bar: Array | None = None) -> tuple[Array, Array]:
         """Depths (3, M) of the three segment capsules of finger postures ``q`` (4, M) at
-        finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`), and those
-        of the ``palm`` capsules (coordinate rows a, u and radii) in the same query.
+        finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`; None: every
+        cell, in order), and those of the ``palm`` capsules (coordinate rows a, u and radii)
+        in the same query.
 
         With ``bar`` (M,), a posture whose summed depth must stay below it to matter: one
         whose distal capsule's pad end alone is deeper (a lower bound of that capsule's depth:
         the signed distance at one of its points) is answered ``inf`` without the capsule
         search."""
         m = q.shape[1]
-        f = roots if m == roots.shape[2] else np.take(roots, cell, axis=2)
-        a, u, r = self.rows.finger_capsules(f, q, cell // (roots.shape[2] // 5))
+        n = roots.shape[2] // 5
+        if cell is None:
+            a, u, r = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n))
+        else:
+            a, u, r = self.rows.finger_capsules(np.take(roots, cell, axis=2), q, cell // n)
         keep = None
         if bar is not None:
             tip = a[:, 2 * m:] + u[:, 2 * m:]
