@@ -47,6 +47,8 @@ class CapsuleRows:
     columns : array, shape (3, 28)
         In H: the x, y, z axes and the origin of each finger's root frame (5 columns each),
         then the palm capsules' starts and their b - a (4 each).
+    palm_reach : array, shape (4,)
+        Half the length plus the radius of each palm capsule, metres.
     """
 
     volume: HandVolume
@@ -62,6 +64,12 @@ class CapsuleRows:
         object.__setattr__(self, "columns", cols)
         object.__setattr__(self, "_lengths", self.volume.hand.segment_lengths.T.copy())
         object.__setattr__(self, "_radii", self.volume.radii[N_PALM:].reshape(5, 3).T.copy())
+        reach = 0.5 * self.volume.hand.segment_lengths.T + self._radii  # (3, 5)
+        object.__setattr__(self, "_reach", reach)
+        palm = self.volume.palm_H
+        palm_reach = (0.5 * np.linalg.norm(palm[:, 1] - palm[:, 0], axis=-1)
+                      + self.volume.radii[:N_PALM])
+        object.__setattr__(self, "palm_reach", palm_reach)
 
     def frames(self, R: Array, t: Array) -> tuple[Array, Array, Array]:
         """Root frames and palm capsules in a frame X, from the hand frames H2X of n poses.
@@ -103,7 +111,7 @@ class CapsuleRows:
         return out.transpose(2, 1, 0)
 
     def finger_capsules(self, roots: Array, q: Array,
-                        fingers: Index) -> tuple[Array, Array, Array]:
+                        fingers: Index) -> tuple[Array, Array, Array, Array]:
         """The three segment capsules of M finger postures.
 
         Parameters
@@ -119,7 +127,8 @@ class CapsuleRows:
         -------
         a, u : array, shape (3, 3 * M)
             Segment starts and b - a (over (segment, posture), posture fastest).
-        radius : array, shape (3 * M,)
+        radius, reach : array, shape (3 * M,)
+            The capsules' radii, and their half lengths plus radii.
         """
         m = q.shape[1]
         angle = np.empty((4, m), roots.dtype)  # abduction, then each segment's flexion angle
@@ -139,4 +148,5 @@ class CapsuleRows:
             np.add(a[c, 0], u[c, 0], out=a[c, 1])
             np.add(a[c, 1], u[c, 1], out=a[c, 2])
         radius = self._radii.astype(roots.dtype)[:, fingers]
-        return a.reshape(3, -1), u.reshape(3, -1), radius.reshape(-1)
+        reach = self._reach.astype(roots.dtype)[:, fingers]
+        return a.reshape(3, -1), u.reshape(3, -1), radius.reshape(-1), reach.reshape(-1)

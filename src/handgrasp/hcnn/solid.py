@@ -202,8 +202,9 @@ class SolidGraspEvaluator:
         contact = np.zeros((5, n))
         depth = np.zeros((3, 5, n))  # (segment, finger, pose)
         palm_r = np.repeat(self.volume.radii[:N_PALM].astype(SEARCH_DTYPE), n)
+        palm_reach = np.repeat(self.rows.palm_reach.astype(SEARCH_DTYPE), n)
         d_palm = self._choose(roots, qk, errk, q.reshape(4, -1), contact.reshape(-1),
-                              depth.reshape(3, -1), (palm_a, palm_u, palm_r))
+                              depth.reshape(3, -1), (palm_a, palm_u, palm_r, palm_reach))
         overlap = self.overlap.from_rows(q)
         w = self.weights
         d_palm = d_palm.reshape(N_PALM, n)
@@ -214,7 +215,7 @@ class SolidGraspEvaluator:
         return total, contact.T, q.transpose(2, 1, 0), by_part, overlap
 
     def _choose(self, roots: Array, qk: Array, errk: Array, q: Array, contact: Array,
-                depth: Array, palm: tuple[Array, Array, Array]) -> Array:
+                depth: Array, palm: tuple[Array, Array, Array, Array]) -> Array:
         """The collision-aware expert choice and the idle fingers' postures (see
         :meth:`details`) on finger-major cells: proposals ``qk`` (5, K, 4, n) and their errors
         ``errk`` (5, K, n); fills q (4, 5 n), contact (5 n,) and depth (3, 5 n) in place;
@@ -294,7 +295,7 @@ class SolidGraspEvaluator:
         return d_palm
 
     def _finger_depths(self, roots: Array, cell: Index | None, q: Array,
-                       palm: tuple[Array, Array, Array] | None = None,
+                       palm: tuple[Array, Array, Array, Array] | None = None,
                        bar: Array | None = None) -> tuple[Array, Array]:
         """Depths (3, M) of the three segment capsules of finger postures ``q`` (4, M) at
         finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`; None: every
@@ -308,9 +309,10 @@ class SolidGraspEvaluator:
         m = q.shape[1]
         n = roots.shape[2] // 5
         if cell is None:
-            a, u, r = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n))
+            a, u, r, reach = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n))
         else:
-            a, u, r = self.rows.finger_capsules(np.take(roots, cell, axis=2), q, cell // n)
+            a, u, r, reach = self.rows.finger_capsules(np.take(roots, cell, axis=2), q,
+                                                       cell // n)
         keep = None
         if bar is not None:
             tip = a[:, 2 * m:] + u[:, 2 * m:]
@@ -319,12 +321,13 @@ class SolidGraspEvaluator:
                 keep = None
             else:
                 rows = np.concatenate([keep, keep + m, keep + 2 * m])
-                a, u, r = np.take(a, rows, axis=1), np.take(u, rows, axis=1), r[rows]
+                a, u, r, reach = (np.take(a, rows, axis=1), np.take(u, rows, axis=1), r[rows],
+                                  reach[rows])
         if palm is not None:
-            a, u, r = (np.concatenate([x, y], axis=-1) for x, y in zip((a, u, r), palm,
-                                                                          strict=True))
+            a, u, r, reach = (np.concatenate([x, y], axis=-1) for x, y in zip(
+                (a, u, r, reach), palm, strict=True))
         mk = m if keep is None else keep.size
-        d = self.object.capsule_depths_local(a, u, r)
+        d = self.object.capsule_depths_local(a, u, r, reach)
         if keep is None:
             return d[:3 * mk].reshape(3, mk), d[3 * mk:]
         out = np.full((3, m), np.inf)

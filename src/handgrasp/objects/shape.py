@@ -48,7 +48,8 @@ class Shape(Protocol):
                                       radius: NDArray[np.float64]) -> NDArray[np.float64]: ...
 
     def capsule_depths_local(self, a: NDArray[np.float64], u: NDArray[np.float64],
-                             radius: NDArray[np.float64]) -> NDArray[np.float64]: ...
+                             radius: NDArray[np.float64],
+                             reach: NDArray[np.float64] | None = None) -> NDArray[np.float64]: ...
 
     def surface_mesh(self) -> trimesh.Trimesh: ...
 
@@ -152,7 +153,8 @@ class SolidBase:
                                          np.ascontiguousarray((b_O - a_O).T), r).reshape(shape)
 
     def capsule_depths_local(self, a: NDArray[np.float64], u: NDArray[np.float64],
-                             radius: NDArray[np.float64]) -> NDArray[np.float64]:
+                             radius: NDArray[np.float64],
+                             reach: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Depths of capsules ``a + t u`` (t in [0, 1]) swept by ``radius``, in the object's
         frame O, coordinate-major: the hot path of the grasp search (trusted: finite float
         arrays (3, N), (3, N), (N,), radius >= 0).
@@ -160,7 +162,9 @@ class SolidBase:
         Capsules that cannot touch are answered 0 from one signed distance, at the segment's
         midpoint: the signed distance is 1-Lipschitz, so a capsule whose midpoint is farther
         than half its length plus its radius plus :attr:`prune_margin_m` from the surface is
-        clear. The rest go to the shape's exact segment query (:mod:`.segments`).
+        clear. The rest go to the shape's exact segment query (:mod:`.segments`). ``reach``
+        (N,), when the caller knows it (a hand's segments have fixed lengths), is that half
+        length plus the radius.
 
         The arrays may be float32 (the grasp search's: about 2x faster, with errors of about
         1e-7 m) or float64 (every public query); the answer comes in their dtype.
@@ -169,9 +173,10 @@ class SolidBase:
         -------
         depth : array, shape (N,), metres, >= 0
         """
-        half = 0.5 * np.sqrt((u * u).sum(0))
+        if reach is None:
+            reach = 0.5 * np.sqrt((u * u).sum(0)) + radius
         mid = self._sdf_rows(a + 0.5 * u)
-        near = np.flatnonzero(mid - half - self.prune_margin_m < radius)
+        near = np.flatnonzero(mid - self.prune_margin_m < reach)
         out = np.zeros(radius.shape, radius.dtype)
         if near.size == radius.size:
             return np.maximum(radius - self._min_sdf_segments(a, u, radius), 0.0)
