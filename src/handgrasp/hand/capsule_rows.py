@@ -138,7 +138,7 @@ class CapsuleRows:
         np.add(angle[2], q[3], out=angle[3])
         cos, sin = cos_sin32(angle)
         axis = cos[0] * roots[0] + sin[0] * roots[1]  # (3, M)
-        lengths = self._lengths.astype(roots.dtype)[:, fingers]  # (3, M)
+        lengths = self._lengths.astype(roots.dtype).take(fingers, axis=1)  # (3, M)
         u = np.empty((3, 3, m), roots.dtype)  # (coordinate, segment, posture)
         a = np.empty((3, 3, m), roots.dtype)
         lc, ls = lengths * cos[1:], lengths * sin[1:]
@@ -147,6 +147,6 @@ class CapsuleRows:
             a[c, 0] = roots[3, c]
             np.add(a[c, 0], u[c, 0], out=a[c, 1])
             np.add(a[c, 1], u[c, 1], out=a[c, 2])
-        radius = self._radii.astype(roots.dtype)[:, fingers]
-        reach = self._reach.astype(roots.dtype)[:, fingers]
+        radius = self._radii.astype(roots.dtype).take(fingers, axis=1)
+        reach = self._reach.astype(roots.dtype).take(fingers, axis=1)
         return a.reshape(3, -1), u.reshape(3, -1), radius.reshape(-1), reach.reshape(-1)

@@ -289,9 +289,9 @@ class SolidGraspEvaluator:
             np.copyto(pick, slot[j], where=win)
         won = np.flatnonzero(pick >= 0)
         j = pick[won]
-        q[:, cell[won]] = qs2[:, j]
+        q[:, cell[won]] = qs2.take(j, axis=1)
         contact[cell[won]] = rest.reshape(-1)[flat[j]]
-        depth[:, cell[won]] = d2[:, j]
+        depth[:, cell[won]] = d2.take(j, axis=1)
         return d_palm
 
     def _finger_depths(self, roots: Array, cell: Index | None, q: Array,

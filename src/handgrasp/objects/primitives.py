@@ -105,13 +105,12 @@ class Box(SolidBase):
         s = (g * u).sum(0) / np.maximum(d, TINY)
         inside = np.flatnonzero(d == 0.0)
         if inside.size:
-            pi, ui = p[:, inside], u[:, inside]
+            pi, ui = p.take(inside, axis=1), u.take(inside, axis=1)
             q = np.abs(pi) - e
-            d[inside] = q.max(0)
             # the nearest face (first axis on ties); u along its outward direction sign(p_k)
-            face = np.argmax(q, axis=0)
-            k = np.arange(inside.size)
-            s[inside] = np.copysign(ui[face, k], pi[face, k] * ui[face, k])
+            face = np.argmax(q, axis=0)[None]
+            d[inside] = np.take_along_axis(q, face, 0)[0]
+            s[inside] = np.take_along_axis(np.copysign(ui, pi * ui), face, 0)[0]
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
@@ -223,11 +222,11 @@ class Cylinder(SolidBase):
         s = (gr * s_radial + gz * u[2]) / np.maximum(d, TINY)
         inside = np.flatnonzero(d == 0.0)
         if inside.size:
-            qr, qz = rho[inside] - R, np.abs(z[inside]) - h
+            zi, uz = z.take(inside), u[2].take(inside)
+            qr, qz = rho.take(inside) - R, np.abs(zi) - h
             d[inside] = np.maximum(qr, qz)
-            uz = u[2, inside]
             # the nearer of the side wall (it wins ties) and the cap
-            s[inside] = np.where(qr >= qz, s_radial[inside], np.copysign(uz, z[inside] * uz))
+            s[inside] = np.where(qr >= qz, s_radial.take(inside), np.copysign(uz, zi * uz))
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:

@@ -121,8 +121,9 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
         bound = f_lo + s_lo * (t - lo)
         go = (bound < r) & (best - bound > tol)
         if step == steps or not go.all():
-            out[open_[~go]] = best[~go]
-            if step == steps or not go.any():
+            settled = np.flatnonzero(~go)
+            out[open_.take(settled)] = best.take(settled)
+            if step == steps or settled.size == go.size:
                 break
             keep = np.flatnonzero(go)  # the segments still open go on
             open_, state, seg, t = open_[keep], state.take(keep, axis=1), seg.take(keep,
