@@ -463,6 +463,14 @@ def test_convex_capsule_search_is_within_its_tolerance_of_the_exact_minimum(k):
                                        r.astype(np.float32))
     assert got32.dtype == np.float32
     assert_close(got32, exact, atol=CONVEX_TOL_M + 1e-6, what="float32 vs golden section")
+    # out of steps before settling (tol 0: never by the bound), each segment keeps the least
+    # value it found, monotone in the steps and close to the minimum after twelve
+    from handgrasp.objects.segments import min_convex
+
+    rows = np.ascontiguousarray(a_O.T), np.ascontiguousarray((b_O - a_O).T)
+    least = [min_convex(shape._sdf_slope_rows, *rows, r, tol=0.0, steps=k) for k in (0, 2, 12)]
+    assert np.all(least[1] <= least[0]) and np.all(least[2] <= least[1])
+    assert_close(np.maximum(r - least[2], 0.0), exact, atol=1e-7, what="twelve steps")
 
 
 def test_capsule_penetration_of_the_mug(coarse_mug):

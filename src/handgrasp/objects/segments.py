@@ -120,10 +120,13 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
         t = (f_hi - f_lo + s_lo * lo - s_hi * hi) / (s_lo - s_hi)
         bound = f_lo + s_lo * (t - lo)
         go = (bound < r) & (best - bound > tol)
-        if step == steps or not go.all():
+        if step == steps:  # out of steps: the least values found
+            out[open_] = best
+            break
+        if not go.all():
             settled = np.flatnonzero(~go)
             out[open_.take(settled)] = best.take(settled)
-            if step == steps or settled.size == go.size:
+            if settled.size == go.size:
                 break
             keep = np.flatnonzero(go)  # the segments still open go on
             open_, state, seg, t = open_[keep], state.take(keep, axis=1), seg.take(keep,
