@@ -203,6 +203,9 @@ def test_batched_culled_evaluation_equals_a_plain_one(name):
         assert_close(d.self_penetration, overlap, atol=1e-7, what="self-penetration")
         assert_close(d.total, d.contact_errors.sum(-1) + rest, atol=1e-6, what="E")
         assert by_part.max() > 1e-3 and overlap.max() > 1e-4  # the terms are exercised
+        total, contact, q = ev.evaluate(poses)  # the search's interface: the same numbers
+        assert_close(total, d.total, atol=1e-12, what="evaluate")
+        assert_close(q, d.q, atol=0, what="evaluate")
         for k in range(8):  # one pose alone: the same (batches of any size take every path)
             one = ev.details(poses[k])
             assert_close(one.total, d.total[k], atol=1e-6, what="one pose")

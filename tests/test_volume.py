@@ -37,6 +37,31 @@ def test_segment_distance_against_brute_force_and_a_loop():
     assert_close(d, loop, atol=0)
 
 
+def test_float32_segment_distance_at_every_angle():
+    """The search's float32 segment distance (cross products, no cancelling difference) against
+    the float64 reference, for segments 15-55 mm long a few centimetres apart, from parallel to
+    crossing: within 1e-7 m (measured about 2e-8)."""
+    from handgrasp.hand.overlap import segment_distance_rows
+
+    rng = np.random.default_rng(11)
+    n = 20_000
+    for angle in (0.0, 1e-6, 1e-4, 3e-4, 1e-3, 1e-2, 0.1, 1.0, 3.0):
+        p0 = rng.uniform(-0.1, 0.1, (n, 3))
+        u = rng.normal(size=(n, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        w = rng.normal(size=(n, 3))
+        w -= np.sum(w * u, 1, keepdims=True) * u
+        w /= np.linalg.norm(w, axis=1, keepdims=True)
+        d1 = rng.uniform(0.015, 0.055, (n, 1)) * u
+        d2 = rng.uniform(0.015, 0.055, (n, 1)) * (np.cos(angle) * u + np.sin(angle) * w)
+        q0 = p0 + rng.normal(0, 0.02, (n, 3))
+        ref = segment_distance(p0, p0 + d1, q0, q0 + d2)
+        rows = [np.ascontiguousarray(x.T, np.float32) for x in (p0, d1, q0, d2)]
+        got = segment_distance_rows(*rows)
+        assert got.dtype == np.float32
+        assert_close(got, ref, atol=1e-7, what=f"angle {angle}")
+
+
 def test_culled_self_overlap_equals_every_pair_measured():
     """SelfOverlap drops pairs by finger planes and palm boxes and measures the rest: the
     same overlaps as measuring every pair, for random postures of every hand size (its float32

@@ -15,7 +15,7 @@ gives the same numbers from joint angles while measuring only the pairs that can
 3. *Bounding spheres.* Finger-finger pairs left whose capsules' centres lie farther apart than
    their half lengths and radii together cannot meet.
 4. The pairs left (on grasps near the built-in objects' reference postures, 3-6 of the 130 a
-   posture) get the exact segment distance (:func:`segment_distance_xyz`).
+   posture) get the exact segment distance (:func:`segment_distance_rows`).
 
 Self-penetration does not depend on the hand pose: everything works in H. Arrays are
 coordinate-major (rows of postures), so each step is a NumPy call on contiguous rows. The
@@ -35,39 +35,37 @@ from numpy.typing import NDArray
 from .volume import N_PALM, HandVolume
 
 Array = NDArray[np.float64]
-Rows = tuple[Array, Array, Array]
 #: Added to every margin of the culling tests, which run in float32 (their rounding on a hand
 #: is about 1e-8 m): a pair is dropped only when it is apart by more than this, metres.
 CULL_SLACK_M = 1e-6
 
 
-def segment_distance_xyz(p0: Rows, d1: Rows, q0: Rows, d2: Rows) -> Array:
+def segment_distance_rows(p0: Array, d1: Array, q0: Array, d2: Array) -> Array:
     """Shortest distance between segments ``p0 + s d1`` and ``q0 + t d2`` (s, t in [0, 1]) of
-    positive length, given as coordinate rows (N,) each: the clamped closed form of Ericson
-    (2005, *Real-Time Collision Detection* §5.1.9), as
-    :func:`~handgrasp.hand.volume.segment_distance`, with selections written as arithmetic."""
-    rx, ry, rz = p0[0] - q0[0], p0[1] - q0[1], p0[2] - q0[2]
-    ax, ay, az = d1
-    bx, by, bz = d2
-    a = ax * ax + ay * ay + az * az
-    e = bx * bx + by * by + bz * bz
-    f = bx * rx + by * ry + bz * rz
-    c = ax * rx + ay * ry + az * rz
-    b = ax * bx + ay * by + az * bz
-    denom = a * e - b * b
-    skew = denom > 1e-18 * a * e  # else parallel: start from s = 0
-    s = np.minimum(np.maximum((b * f - c * e) / np.maximum(denom, 1e-300), 0.0), 1.0) * skew
+    positive length, given as coordinate rows (3, N) each, in their dtype.
+
+    The clamped closed form of Ericson (2005, *Real-Time Collision Detection* §5.1.9), as
+    :func:`~handgrasp.hand.volume.segment_distance`, with the unclamped ``s`` written with
+    cross products, ``s = (d1 × d2) · (d2 × r) / |d1 × d2|²`` (``r = p0 - q0``; equal to
+    Ericson's ``(b f - c e) / (a e - b²)`` by the Binet-Cauchy identity): the difference of
+    products that cancels for near-parallel segments (neighbouring fingers) is not formed, so
+    float32 keeps the distance within about 2e-8 m at every angle (tests/test_volume.py: from
+    parallel to crossing), and parallel segments need no case of their own (``s`` is then any
+    value, clamped, which is as close as any other)."""
+    r = p0 - q0
+    n = np.cross(d1, d2, axis=0)
+    m = np.cross(d2, r, axis=0)
+    a, e = (d1 * d1).sum(0), (d2 * d2).sum(0)
+    b, c, f = (d1 * d2).sum(0), (d1 * r).sum(0), (d2 * r).sum(0)
+    s = np.minimum(np.maximum((n * m).sum(0) / np.maximum((n * n).sum(0), 1e-30), 0.0), 1.0)
     t = (b * s + f) / e
     # t outside [0, 1]: clamp it and take the s closest to that end of the other segment
     s_lo = np.minimum(np.maximum(-c / a, 0.0), 1.0)
     s_hi = np.minimum(np.maximum((b - c) / a, 0.0), 1.0)
-    below, above = t < 0.0, t > 1.0
-    s = s + below * (s_lo - s) + above * (s_hi - s)
+    s = s + (t < 0.0) * (s_lo - s) + (t > 1.0) * (s_hi - s)
     t = np.minimum(np.maximum(t, 0.0), 1.0)
-    dx = rx + s * ax - t * bx
-    dy = ry + s * ay - t * by
-    dz = rz + s * az - t * bz
-    return np.sqrt(dx * dx + dy * dy + dz * dz)
+    g = r + s * d1 - t * d2
+    return np.sqrt((g * g).sum(0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +130,8 @@ class SelfOverlap:
             "root_y": R[:, :, 1].T[:, :, None].astype(f32),
             "root_z": R[:, :, 2].T[:, :, None, None].astype(f32),
             "lengths": hand.segment_lengths.T[:, :, None].astype(f32),  # (3, 5, 1)
-            "palm_ends": v.palm_H.transpose(2, 0, 1),  # (3, 4, 2)
+            "palm_start": v.palm_H[:, 0].T.astype(f32),  # (3, 4)
+            "palm_seg": (v.palm_H[:, 1] - v.palm_H[:, 0]).T.astype(f32),
         }
         object.__setattr__(self, "tables", t)
 
@@ -141,24 +140,43 @@ class SelfOverlap:
 
     def from_rows(self, q: Array) -> Array:
         """:meth:`__call__` of joint angles given joint-major, (4, 5, N)."""
+        n = q.shape[-1]
+        pair, j, value = self.overlaps(q)
+        out = np.zeros(len(self.volume.pairs) * n)
+        out[pair * n + j] = value
+        return out.reshape(-1, n).T
+
+    def totals(self, q: Array) -> Array:
+        """The summed overlap of each posture, (N,), from joint angles (4, 5, N)."""
+        _, j, value = self.overlaps(q)
+        return np.bincount(j, weights=value, minlength=q.shape[-1])
+
+    def overlaps(self, q: Array) -> tuple[NDArray[np.intp], NDArray[np.intp], Array]:
+        """The pairs that may overlap, from joint angles (4, 5, N): pair index (M,) into
+        :attr:`HandVolume.pairs`, posture (M,) and overlap (M,) metres, >= 0 (every other
+        pair's is 0)."""
         pts, c1, s1 = self.joints(q)
         apart, off_palm = self.culled(pts, c1, s1)
         n = q.shape[-1]
-        out = np.zeros(len(self.volume.pairs) * n)
         t = self.tables
+        start = pts[:, :, :3].reshape(3, -1)  # the finger capsules, (finger, segment, posture)
+        seg = (pts[:, :, 1:] - pts[:, :, :3]).reshape(3, -1)
+        found = []
         for rows, mask, palm in ((t["ff"], apart, False), (t["fp"], off_palm, True)):
             k, j = np.divmod(np.flatnonzero(~mask), n)
             if not palm and k.size:  # 3. the capsules' bounding spheres
-                centre = (pts[:, :, :3] + pts[:, :, 1:]).reshape(3, -1)  # twice the centres
-                gap = centre.take(t["cap_i"][k] * n + j, axis=1) - centre.take(
-                    t["cap_j"][k] * n + j, axis=1)
-                close = np.flatnonzero(gap[0] * gap[0] + gap[1] * gap[1] + gap[2] * gap[2]
-                                       <= t["reach2"][k])
+                ci, cj = t["cap_i"][k] * n + j, t["cap_j"][k] * n + j
+                gap = (2 * (start.take(ci, axis=1) - start.take(cj, axis=1))
+                       + seg.take(ci, axis=1) - seg.take(cj, axis=1))  # twice the centres'
+                close = np.flatnonzero((gap * gap).sum(0) <= t["reach2"][k])
                 k, j = k[close], j[close]
             if k.size:
                 pair = rows[k]
-                out[pair * n + j] = self._overlap(pts, pair, j, palm)
-        return out.reshape(-1, n).T
+                found.append((pair, j, self._overlap(start, seg, pair, j, palm)))
+        if not found:
+            return np.zeros(0, np.intp), np.zeros(0, np.intp), np.zeros(0)
+        pair, j, value = (np.concatenate(x) for x in zip(*found, strict=True))
+        return pair, j, value
 
     def joints(self, q: Array) -> tuple[Array, Array, Array]:
         """The joints of every finger in H, float32 (3, 5, 4, N) (coordinate, finger, root to
@@ -219,28 +237,21 @@ class SelfOverlap:
         off_palm = off_palm.reshape(-1, n)
         return apart, off_palm
 
-    def _overlap(self, pts: Array, pair: NDArray[np.intp], j: NDArray[np.intp],
+    def _overlap(self, start: Array, seg: Array, pair: NDArray[np.intp], j: NDArray[np.intp],
                  palm: bool) -> Array:
-        """Overlap of pairs ``pair`` (M,) at postures ``j`` (M,) from the joints (3, 5, 4, N)
-        (the distance in float64, from the float32 joints); the pairs' second capsules are
-        all palm capsules or all finger capsules."""
+        """Overlap of pairs ``pair`` (M,) at postures ``j`` (M,) from the finger capsules'
+        starts and b - a (3, 15 N), float32; the pairs' second capsules are all palm capsules
+        or all finger capsules."""
         v = self.volume
-        n = pts.shape[-1]
+        n = start.shape[1] // 15
         ci, cj = v.pairs[pair, 0], v.pairs[pair, 1]
-        flat = pts.reshape(3, -1)
-
-        def ends(cap: NDArray[np.intp]) -> tuple[Rows, Rows]:
-            f, k = np.divmod(cap - N_PALM, 3)
-            start = (f * 4 + k) * n + j
-            p0 = flat.take(start, axis=1).astype(float)
-            return tuple(p0), tuple(flat.take(start + n, axis=1).astype(float) - p0)
-
-        a0, da = ends(ci)
+        col = (ci - N_PALM) * n + j
+        a0, da = start.take(col, axis=1), seg.take(col, axis=1)
         if palm:
-            ends_palm = self.tables["palm_ends"]
-            b0 = tuple(ends_palm[c, cj, 0] for c in range(3))
-            db = tuple(ends_palm[c, cj, 1] - b0[c] for c in range(3))
+            b0, db = self.tables["palm_start"].take(cj, axis=1), self.tables["palm_seg"].take(
+                cj, axis=1)
         else:
-            b0, db = ends(cj)
-        d = segment_distance_xyz(a0, da, b0, db)
+            col = (cj - N_PALM) * n + j
+            b0, db = start.take(col, axis=1), seg.take(col, axis=1)
+        d = segment_distance_rows(a0, da, b0, db).astype(float)
         return np.maximum(v.radii[ci] + v.radii[cj] - d, 0.0)

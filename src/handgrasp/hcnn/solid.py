@@ -155,9 +155,9 @@ class SolidGraspEvaluator:
     # ------------------------------------------------------------------------- evaluation
     def evaluate(self, pose: NDArray) -> tuple[Array, Array, Array]:
         """E, the contact errors (..., 5) and the joint angles (..., 5, 4) of hand poses
-        (..., 6): the interface every search uses."""
-        ev = self.details(pose)
-        return ev.total, ev.contact_errors, ev.q
+        (..., 6): the interface every search uses (what :meth:`details` measures, without
+        assembling its per-part and per-pair arrays)."""
+        return self._run(pose, full=False)
 
     def details(self, pose: NDArray) -> Evaluation:
         """The whole evaluation of hand poses (..., 6), metres and radians.
@@ -169,19 +169,21 @@ class SolidGraspEvaluator:
         expert that can still win, all at once (the same choice as testing them one by one).
         Poses go in chunks of :data:`CHUNK`.
         """
+        return Evaluation(*self._run(pose, full=True))
+
+    def _run(self, pose: NDArray, full: bool) -> tuple[Array, ...]:
         pose = self.hand.check_pose(pose)  # the one check of the poses
         lead = pose.shape[:-1]
         flat = pose.reshape(-1, 6)
-        parts = [self._chunk(flat[i:i + CHUNK]) for i in range(0, len(flat), CHUNK)] or [
-            self._chunk(flat)]
+        parts = [self._chunk(flat[i:i + CHUNK], full) for i in range(0, len(flat), CHUNK)] or [
+            self._chunk(flat, full)]
         joined = [np.concatenate(x) if len(parts) > 1 else x[0] for x in zip(*parts, strict=True)]
-        total, contact, q, by_part, overlap = joined
-        return Evaluation(total.reshape(lead), contact.reshape(lead + (5,)),
-                          q.reshape(lead + (5, 4)), by_part.reshape(lead + (len(PART_NAMES),)),
-                          overlap.reshape(lead + overlap.shape[-1:]))
+        shapes = [(), (5,), (5, 4), (len(PART_NAMES),), (len(self.volume.pairs),)]
+        return tuple(x.reshape(lead + shape) for x, shape in zip(joined, shapes, strict=False))
 
-    def _chunk(self, pose: Array) -> tuple[Array, ...]:
-        """:meth:`details` of poses (n, 6): E, contact errors, q, depths by part, overlaps.
+    def _chunk(self, pose: Array, full: bool) -> tuple[Array, ...]:
+        """:meth:`details` of poses (n, 6): E, contact errors, q, and if ``full`` the depths by
+        part and the overlaps.
 
         Inside, every array is finger-major, a (finger, pose) cell at ``f * n + p``: the
         layout the finger IK answers in (its proposals need no copy)."""
@@ -205,11 +207,17 @@ class SolidGraspEvaluator:
         palm_reach = np.repeat(self.rows.palm_reach.astype(SEARCH_DTYPE), n)
         d_palm = self._choose(roots, qk, errk, q.reshape(4, -1), contact.reshape(-1),
                               depth.reshape(3, -1), (palm_a, palm_u, palm_r, palm_reach))
-        overlap = self.overlap.from_rows(q)
         w = self.weights
         d_palm = d_palm.reshape(N_PALM, n)
+        if full:
+            overlap = self.overlap.from_rows(q)
+            overlap_sum = overlap.sum(-1)
+        else:
+            overlap_sum = self.overlap.totals(q)
         total = (contact.sum(0) + w.penetration * (depth.sum((0, 1)) + d_palm.sum(0))
-                 + w.self_penetration * overlap.sum(-1))
+                 + w.self_penetration * overlap_sum)
+        if not full:
+            return total, contact.T, q.transpose(2, 1, 0)
         by_part = np.concatenate([d_palm.max(0)[:, None], depth.transpose(2, 1, 0).reshape(n, 15)],
                                  -1)
         return total, contact.T, q.transpose(2, 1, 0), by_part, overlap
