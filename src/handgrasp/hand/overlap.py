@@ -110,10 +110,7 @@ class SelfOverlap:
             # second capsule beyond the first's finger plane, and its first beyond the second's
             "row_j": (fi[ff] * 5 + fj[ff]) * 3 + kj[ff],
             "row_i": (fj[ff] * 5 + fi[ff]) * 3 + ki[ff],
-            "r_i": radii[pairs[ff, 0]].astype(f32)[:, None] + CULL_SLACK_M,
-            "r_j": radii[pairs[ff, 1]].astype(f32)[:, None] + CULL_SLACK_M,
-            "seg_r": np.broadcast_to(seg_r[None, :, :, None], (5, 5, 3, 1)).reshape(75, 1)
-            .astype(f32),
+            "margin_ff": (margin[ff] + CULL_SLACK_M).astype(f32)[:, None],  # both radii
             # the finger-finger pairs' capsules (finger, segment) and their bounding spheres'
             # reach (half the length plus the radius), both doubled and squared
             "cap_i": fi[ff] * 3 + ki[ff], "cap_j": fj[ff] * 3 + kj[ff],
@@ -209,13 +206,13 @@ class SelfOverlap:
         normal = s1 * t["root_x"] - c1 * t["root_y"]  # (3, 5, N), either sign will do
         offset = np.einsum("cfn,cf->fn", normal, t["root_o"][:, :, 0, 0])
         # 1. signed distances of every finger's joints to every finger's plane, (5, 5, 4, N);
-        # for each (plane, capsule): how far the capsule's surface stays beyond the plane
+        # for each (plane, capsule): how far the capsule's axis stays beyond the plane
         dist = (normal[0][:, None, None] * pts[0][None] + normal[1][:, None, None] * pts[1][None]
                 + normal[2][:, None, None] * pts[2][None] - offset[:, None, None])
         beyond = np.maximum(np.minimum(dist[:, :, :3], dist[:, :, 1:]),
                             -np.maximum(dist[:, :, :3], dist[:, :, 1:])).reshape(75, n)
-        beyond -= t["seg_r"]
-        apart = (beyond[t["row_j"]] > t["r_i"]) | (beyond[t["row_i"]] > t["r_j"])
+        m = t["margin_ff"]
+        apart = (beyond[t["row_j"]] > m) | (beyond[t["row_i"]] > m)
         # 2. finger capsules and the palm capsules' boxes: first beyond the boxes' union in x
         # (for each segment paired with the palm), then each box in full
         x = pts[0].reshape(20, n)
