@@ -53,8 +53,8 @@ def segment_distance_rows(p0: Array, d1: Array, q0: Array, d2: Array) -> Array:
     parallel to crossing), and parallel segments need no case of their own (``s`` is then any
     value, clamped, which is as close as any other)."""
     r = p0 - q0
-    n = np.cross(d1, d2, axis=0)
-    m = np.cross(d2, r, axis=0)
+    n = _cross(d1, d2)
+    m = _cross(d2, r)
     a, e = (d1 * d1).sum(0), (d2 * d2).sum(0)
     b, c, f = (d1 * d2).sum(0), (d1 * r).sum(0), (d2 * r).sum(0)
     s = np.minimum(np.maximum((n * m).sum(0) / np.maximum((n * n).sum(0), 1e-30), 0.0), 1.0)
@@ -62,10 +62,18 @@ def segment_distance_rows(p0: Array, d1: Array, q0: Array, d2: Array) -> Array:
     # t outside [0, 1]: clamp it and take the s closest to that end of the other segment
     s_lo = np.minimum(np.maximum(-c / a, 0.0), 1.0)
     s_hi = np.minimum(np.maximum((b - c) / a, 0.0), 1.0)
-    s = s + (t < 0.0) * (s_lo - s) + (t > 1.0) * (s_hi - s)
+    s = np.where(t < 0.0, s_lo, np.where(t > 1.0, s_hi, s))
     t = np.minimum(np.maximum(t, 0.0), 1.0)
     g = r + s * d1 - t * d2
     return np.sqrt((g * g).sum(0))
+
+
+def _cross(x: Array, y: Array) -> Array:
+    """Cross products of coordinate rows (3, N) (np.cross moves the axis and copies twice)."""
+    return x[_NEXT] * y[_AFTER] - x[_AFTER] * y[_NEXT]
+
+
+_NEXT, _AFTER = [1, 2, 0], [2, 0, 1]
 
 
 @dataclass(frozen=True, eq=False)

@@ -311,9 +311,9 @@ class SolidGraspEvaluator:
         in the same query.
 
         With ``bar`` (M,), a posture whose summed depth must stay below it to matter: one
-        whose distal capsule's pad end alone is deeper (a lower bound of that capsule's depth:
-        the signed distance at one of its points) is answered ``inf`` without the capsule
-        search."""
+        whose capsules are deeper than that already at their ends (a lower bound of a
+        capsule's depth: the signed distance at one of its points; four distances at the
+        joints) is answered ``inf`` without the capsule search."""
         m = q.shape[1]
         n = roots.shape[2] // 5
         if cell is None:
@@ -322,9 +322,11 @@ class SolidGraspEvaluator:
             a, u, r, reach = self.rows.finger_capsules(np.take(roots, cell, axis=2), q,
                                                        cell // n)
         keep = None
-        if bar is not None:
-            tip = a[:, 2 * m:] + u[:, 2 * m:]
-            keep = np.flatnonzero(r[2 * m:] - self.object._sdf_rows(tip) <= bar)
+        if bar is not None:  # each capsule is at least as deep as its ends (its joints)
+            f = self.object._sdf_rows(np.concatenate([a, a[:, 2 * m:] + u[:, 2 * m:]], 1))
+            ends = np.minimum(f[:3 * m], f[m:])  # (3 M): the shallower end of each capsule
+            low = np.maximum(r - ends, 0.0).reshape(3, m).sum(0)
+            keep = np.flatnonzero(low <= bar)
             if keep.size == m:
                 keep = None
             else:
