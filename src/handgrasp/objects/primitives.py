@@ -106,11 +106,11 @@ class Box(SolidBase):
         inside = np.flatnonzero(d == 0.0)
         if inside.size:
             pi, ui = p.take(inside, axis=1), u.take(inside, axis=1)
-            q = np.abs(pi) - e
+            qx, qy, qz = np.abs(pi) - e
+            d[inside] = np.maximum(qx, np.maximum(qy, qz))
             # the nearest face (first axis on ties); u along its outward direction sign(p_k)
-            face = np.argmax(q, axis=0)[None]
-            d[inside] = np.take_along_axis(q, face, 0)[0]
-            s[inside] = np.take_along_axis(np.copysign(ui, pi * ui), face, 0)[0]
+            vx, vy, vz = np.copysign(ui, pi * ui)
+            s[inside] = np.where((qx >= qy) & (qx >= qz), vx, np.where(qy >= qz, vy, vz))
         return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
