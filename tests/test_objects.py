@@ -326,6 +326,18 @@ def test_mesh_far_from_and_outside_its_grid(mug):
     n = mug.normal(p[:2])
     assert_close(np.linalg.norm(n, axis=1), [1.0, 1.0], atol=1e-12)
     assert_close(mug.capsule_penetration([0.3, 0, 0], [0.4, 0, 0], 0.01), 0.0, atol=0)
+    # the capsule search's coordinate rows (float64 and float32) answer as the public queries
+    rng = np.random.default_rng(3)
+    q = np.r_[p, mug.grid.upper + rng.uniform(0.0, 0.02, (20, 3)),
+              mug.grid.origin - rng.uniform(0.0, 0.02, (20, 3)), rng.uniform(-0.06, 0.06, (20, 3))]
+    u = rng.normal(size=q.shape)
+    d, g = mug.grid.distance_gradient(q)
+    for dtype, atol in ((np.float64, 1e-12), (np.float32, 1e-6)):
+        rows, u_rows = q.T.astype(dtype), u.T.astype(dtype)
+        assert_close(mug.grid.distance_rows(rows), d, atol=atol, what="distance rows")
+        d_rows, slope = mug.grid.distance_slope_rows(rows, u_rows)
+        assert_close(d_rows, d, atol=atol, what="distance")
+        assert_close(slope, np.sum(g * u, -1), atol=atol * 10, what="slope")
 
 
 @pytest.mark.parametrize("fmt", ["stl", "obj", "ply"])

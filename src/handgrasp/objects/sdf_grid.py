@@ -164,7 +164,7 @@ class SDFGrid:
         d, _, outside = self._trilinear(p[0], p[1], p[2], False)
         if outside.any():
             k = np.flatnonzero(outside)
-            d[k] = self._outside(p[:, k].T)[0]
+            d[k] = self._outside_rows(p.take(k, axis=1))[0]
         return d
 
     def distance_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
@@ -175,8 +175,8 @@ class SDFGrid:
         s = (gx * u[0] + gy * u[1] + gz * u[2]) * (1.0 / self.spacing)
         if outside.any():
             k = np.flatnonzero(outside)
-            d[k], n = self._outside(p[:, k].T)
-            s[k] = (n * u[:, k].T).sum(-1)
+            d[k], n = self._outside_rows(p.take(k, axis=1))
+            s[k] = (n * u.take(k, axis=1)).sum(0)
         return d, s
 
     def _interpolate(self, q: Array, normal: bool,
@@ -226,6 +226,18 @@ class SDFGrid:
                    gx * gy * (v[1] - v[0]) + gx * fy * (v[3] - v[2])
                    + fx * gy * (v[5] - v[4]) + fx * fy * (v[7] - v[6])), outside
 
+    def _outside_rows(self, p: Array) -> tuple[Array, Array]:
+        """:meth:`_outside` on coordinate rows (3, K), in their dtype."""
+        lo = self.origin.astype(p.dtype)[:, None]
+        q = np.minimum(np.maximum(p, lo), self.upper.astype(p.dtype)[:, None])
+        d, g, _ = self._trilinear(q[0], q[1], q[2], True)
+        g = np.stack(g)
+        size = np.sqrt((g * g).sum(0))
+        n = np.where(size > 0, g / np.where(size > 0, size, 1.0), _UP.astype(p.dtype))
+        off = p - (q - d * n)
+        dist = np.sqrt((off * off).sum(0))
+        return dist, off / np.where(dist > 0, dist, 1.0)
+
     def _outside(self, p: Array) -> tuple[Array, Array]:
         """Distance and normal from the closest point found at the box's nearest point."""
         q = np.clip(p, self.origin, self.upper)
@@ -233,6 +245,9 @@ class SDFGrid:
         off = p - (q - d[:, None] * n)
         dist = np.sqrt(np.sum(off * off, axis=-1))
         return dist, off / np.where(dist > 0, dist, 1.0)[..., None]
+
+
+_UP = np.array([[0.0], [0.0], [1.0]])
 
 
 def _unit(g: Array) -> Array:
