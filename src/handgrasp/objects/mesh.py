@@ -189,33 +189,38 @@ class MeshObject(SolidBase):
     def _sdf_rows(self, p: Array) -> Array:
         return self.grid.distance_rows(p)
 
-    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
-        """:func:`min_sampled` on the grid's interpolant and its gradient, on the part of each
-        segment that can reach the surface (the midpoint test of :meth:`capsule_depths_local`
-        has already dropped the capsules that cannot touch).
+    def capsule_depths_local(self, a: Array, u: Array, radius: Array,
+                             reach: Array | None = None) -> Array:
+        """:meth:`SolidBase.capsule_depths_local` on the part of each segment that can reach
+        the surface.
 
         A point beyond the grid's box by more than ``radius - clearance`` (the clearance: how
-        far the box reaches beyond the mesh) is farther than ``radius`` from the surface, so
-        each segment is first clipped to the box grown by that (plus PRUNE_MARGIN_M): the
-        samples land where the grid answers (its slow path beyond the box was half the mug's
-        samples), L / (S - 1) apart or closer. A segment that misses the grown box cannot
-        touch."""
+        far the box reaches beyond the mesh on every side) is farther than ``radius`` from the
+        surface, so each segment is first clipped to the box grown by that plus PRUNE_MARGIN_M
+        (a segment that misses it cannot touch): the midpoint test and the samples then land
+        where the grid answers (its slow path beyond the box took most of the mug's midpoints
+        and half its samples), L / (S - 1) apart or closer."""
         grow = (np.maximum(radius - self._clearance, 0.0) + PRUNE_MARGIN_M).astype(a.dtype)
         lo = self.grid.origin.astype(a.dtype)[:, None] - grow
         hi = self.grid.upper.astype(a.dtype)[:, None] + grow
         with np.errstate(divide="ignore", invalid="ignore"):  # u_k = 0: ±inf, or nan on a face
             t_lo, t_hi = (lo - a) / u, (hi - a) / u
-        t0 = np.fmax(np.fmin(t_lo, t_hi).max(0), 0.0)  # fmin/fmax: a nan (0/0) is inside
-        t1 = np.fmin(np.fmax(t_lo, t_hi).min(0), 1.0)
-        t0, t1 = np.nan_to_num(t0, nan=0.0), np.nan_to_num(t1, nan=1.0)
-        out = np.full(radius.shape, np.inf, a.dtype)
+        t0 = np.nan_to_num(np.fmax(np.fmin(t_lo, t_hi).max(0), 0.0), nan=0.0)
+        t1 = np.nan_to_num(np.fmin(np.fmax(t_lo, t_hi).min(0), 1.0), nan=1.0)
         hit = np.flatnonzero(t0 < t1)
+        out = np.zeros(radius.shape, radius.dtype)
         if hit.size:
             t0, t1 = t0[hit], t1[hit]
             ah, uh = np.take(a, hit, axis=1), np.take(u, hit, axis=1)
-            out[hit] = min_sampled(self.grid.distance_slope_rows, ah + t0 * uh, (t1 - t0) * uh,
-                                   CAPSULE_SAMPLES, CAPSULE_STEPS)
+            out[hit] = SolidBase.capsule_depths_local(self, ah + t0 * uh, (t1 - t0) * uh,
+                                                      radius[hit])
         return out
+
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        """:func:`min_sampled` on the grid's interpolant and its gradient (the box clipping
+        and the midpoint test of :meth:`capsule_depths_local` have already dropped the
+        capsules that cannot touch)."""
+        return min_sampled(self.grid.distance_slope_rows, a, u, CAPSULE_SAMPLES, CAPSULE_STEPS)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return self._bound  # type: ignore[attr-defined]
