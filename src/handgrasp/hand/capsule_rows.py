@@ -110,8 +110,8 @@ class CapsuleRows:
             out[k] = axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2]
         return out.transpose(2, 1, 0)
 
-    def finger_capsules(self, roots: Array, q: Array,
-                        fingers: Index) -> tuple[Array, Array, Array, Array]:
+    def finger_capsules(self, roots: Array, q: Array, fingers: Index,
+                        extra: int = 0) -> tuple[Array, Array, Array, Array]:
         """The three segment capsules of M finger postures.
 
         Parameters
@@ -122,31 +122,35 @@ class CapsuleRows:
         q : array, shape (4, M), radians
             Joint angles, joint-major.
         fingers : int array, shape (M,)
+        extra : int
+            Columns left at the end of every array (unset), for capsules the caller adds.
 
         Returns
         -------
-        a, u : array, shape (3, 3 * M)
+        a, u : array, shape (3, 3 * M + extra)
             Segment starts and b - a (over (segment, posture), posture fastest).
-        radius, reach : array, shape (3 * M,)
+        radius, reach : array, shape (3 * M + extra,)
             The capsules' radii, and their half lengths plus radii.
         """
-        m = q.shape[1]
-        angle = np.empty((4, m), roots.dtype)  # abduction, then each segment's flexion angle
+        m, dtype = q.shape[1], roots.dtype
+        angle = np.empty((4, m), dtype)  # abduction, then each segment's flexion angle
         angle[0] = q[0]
         angle[1] = q[1]
         np.add(angle[1], q[2], out=angle[2])
         np.add(angle[2], q[3], out=angle[3])
         cos, sin = cos_sin32(angle)
         axis = cos[0] * roots[0] + sin[0] * roots[1]  # (3, M)
-        lengths = self._lengths.astype(roots.dtype).take(fingers, axis=1)  # (3, M)
-        u = np.empty((3, 3, m), roots.dtype)  # (coordinate, segment, posture)
-        a = np.empty((3, 3, m), roots.dtype)
-        lc, ls = lengths * cos[1:], lengths * sin[1:]
-        for c in range(3):
-            np.subtract(lc * axis[c], ls * roots[2, c], out=u[c])
-            a[c, 0] = roots[3, c]
-            np.add(a[c, 0], u[c, 0], out=a[c, 1])
-            np.add(a[c, 1], u[c, 1], out=a[c, 2])
-        radius = self._radii.astype(roots.dtype).take(fingers, axis=1)
-        reach = self._reach.astype(roots.dtype).take(fingers, axis=1)
-        return a.reshape(3, -1), u.reshape(3, -1), radius.reshape(-1), reach.reshape(-1)
+        lengths = self._lengths.astype(dtype).take(fingers, axis=1)  # (3, M)
+        a_all = np.empty((3, 3 * m + extra), dtype)
+        u_all = np.empty((3, 3 * m + extra), dtype)
+        a, u = a_all[:, :3 * m].reshape(3, 3, m), u_all[:, :3 * m].reshape(3, 3, m)
+        np.subtract((lengths * cos[1:]) * axis[:, None], (lengths * sin[1:]) * roots[2][:, None],
+                    out=u)  # (coordinate, segment, posture)
+        a[:, 0] = roots[3]
+        np.add(roots[3], u[:, 0], out=a[:, 1])
+        np.add(a[:, 1], u[:, 1], out=a[:, 2])
+        radius = np.empty(3 * m + extra, dtype)
+        reach = np.empty(3 * m + extra, dtype)
+        radius[:3 * m] = self._radii.astype(dtype).take(fingers, axis=1).reshape(-1)
+        reach[:3 * m] = self._reach.astype(dtype).take(fingers, axis=1).reshape(-1)
+        return a_all, u_all, radius, reach

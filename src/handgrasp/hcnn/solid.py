@@ -316,11 +316,16 @@ class SolidGraspEvaluator:
         joints) is answered ``inf`` without the capsule search."""
         m = q.shape[1]
         n = roots.shape[2] // 5
+        extra = 0 if palm is None or bar is not None else palm[2].size
         if cell is None:
-            a, u, r, reach = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n))
+            a, u, r, reach = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n),
+                                                       extra)
         else:
             a, u, r, reach = self.rows.finger_capsules(np.take(roots, cell, axis=2), q,
-                                                       cell // n)
+                                                       cell // n, extra)
+        if extra:  # the palm's capsules in the same query
+            for x, y in zip((a, u, r, reach), palm, strict=True):
+                x[..., 3 * m:] = y
         keep = None
         if bar is not None:  # each capsule is at least as deep as its ends (its joints)
             f = self.object._sdf_rows(np.concatenate([a, a[:, 2 * m:] + u[:, 2 * m:]], 1))
@@ -333,7 +338,7 @@ class SolidGraspEvaluator:
                 rows = np.concatenate([keep, keep + m, keep + 2 * m])
                 a, u, r, reach = (np.take(a, rows, axis=1), np.take(u, rows, axis=1), r[rows],
                                   reach[rows])
-        if palm is not None:
+        if palm is not None and not extra:
             a, u, r, reach = (np.concatenate([x, y], axis=-1) for x, y in zip(
                 (a, u, r, reach), palm, strict=True))
         mk = m if keep is None else keep.size
