@@ -102,8 +102,10 @@ class MeshObject(SolidBase):
     1 mm inside the object (grazing contact, what a grasp should end with); deeper segments can
     miss a narrow dip between samples by up to ``L / (2 (S - 1))`` (3 mm for L = 50 mm; measured
     at most 1.3 mm, p99 0.2 mm) (benchmarks/sdf.py).
-    Cost: one grid query at the midpoint, then, for capsules that may touch, S + k grid queries
-    with normals.
+    Cost: capsules are first clipped to the part that can reach the surface (the grid's box
+    grown by what a capsule can reach; see :meth:`capsule_depths_local`), then one grid query
+    at the midpoint, then, for capsules that may touch, S + k grid queries with gradients. The
+    grasp search queries in float32 (the grid's own values; errors of about 1e-8 m).
 
     Attributes
     ----------

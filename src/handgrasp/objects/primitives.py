@@ -88,9 +88,12 @@ class Box(SolidBase):
         return (0.5 * self.size_m).astype(dtype)[:, None]
 
     def _sdf_rows(self, p: Array) -> Array:
-        q = np.abs(p) - self._half_rows(p.dtype)
-        o = np.maximum(q, 0.0)
-        return np.sqrt((o * o).sum(0)) + np.minimum(q.max(0), 0.0)
+        # per coordinate: as fast on the strided rows of (N, 3) points as on contiguous ones
+        ex, ey, ez = (0.5 * self.size_m).tolist()
+        qx, qy, qz = np.abs(p[0]) - ex, np.abs(p[1]) - ey, np.abs(p[2]) - ez
+        ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
+        return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
+            np.maximum(qx, np.maximum(qy, qz)), 0.0)
 
     def _sdf_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
         """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
@@ -198,8 +201,8 @@ class Cylinder(SolidBase):
         return self._sdf_rows(p.reshape(-1, 3).T).reshape(p.shape[:-1])
 
     def _sdf_rows(self, p: Array) -> Array:
-        xy = p[:2]
-        qr = np.sqrt((xy * xy).sum(0)) - self.radius_m
+        x, y = p[0], p[1]  # per coordinate: fast on the strided rows of (N, 3) points too
+        qr = np.sqrt(x * x + y * y) - self.radius_m
         qz = np.abs(p[2]) - 0.5 * self.height_m
         rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
         return np.sqrt(rp * rp + zp * zp) + np.minimum(np.maximum(qr, qz), 0.0)
@@ -313,7 +316,8 @@ class Sphere(SolidBase):
         return np.sqrt(np.sum(p * p, axis=-1)) - self.radius_m
 
     def _sdf_rows(self, p: Array) -> Array:
-        return np.sqrt((p * p).sum(0)) - self.radius_m
+        x, y, z = p[0], p[1], p[2]
+        return np.sqrt(x * x + y * y + z * z) - self.radius_m
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         return self._sdf_local(p), _unit_or(p, np.array([0.0, 0.0, 1.0]))
