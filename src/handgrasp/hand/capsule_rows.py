@@ -91,12 +91,12 @@ class CapsuleRows:
             fastest).
         """
         n = R.shape[1]
-        cols = (R.reshape(3 * n, 3) @ self.columns).reshape(3, n, 28)
-        cols[:, :, 15:24] += t[:, :, None]  # root origins and palm starts are points
-        roots = np.ascontiguousarray(cols[:, :, :20].reshape(3, n, 4, 5).transpose(2, 0, 3, 1))
-        palm_a = np.ascontiguousarray(cols[:, :, 20:24].transpose(0, 2, 1)).reshape(3, -1)
-        palm_u = np.ascontiguousarray(cols[:, :, 24:28].transpose(0, 2, 1)).reshape(3, -1)
-        return roots.reshape(4, 3, -1), palm_a, palm_u
+        # per output coordinate c, (28, 3) @ (3, n): every column's coordinate c over the poses
+        cols = np.matmul(self.columns.T, R.transpose(0, 2, 1))  # (3, 28, n)
+        cols[:, 15:24] += t[:, None]  # root origins and palm starts are points
+        roots = np.ascontiguousarray(cols[:, :20].reshape(3, 4, 5, n).transpose(1, 0, 2, 3))
+        return (roots.reshape(4, 3, -1), cols[:, 20:24].reshape(3, -1),
+                cols[:, 24:28].reshape(3, -1))
 
     @staticmethod
     def to_roots(roots: Array, points: Array) -> Array:

@@ -30,7 +30,7 @@ from ..hand import Hand
 from ..hand.capsule_rows import CapsuleRows
 from ..hand.kinematics import chain_tips
 from ..hand.overlap import SelfOverlap
-from ..hand.rotations import transform_from_pose
+from ..hand.rotations import matrix_from_euler_xyz
 from ..hand.volume import N_PALM, PART_NAMES, HandVolume
 
 Array = NDArray[np.float64]
@@ -188,10 +188,10 @@ class SolidGraspEvaluator:
         Inside, every array is finger-major, a (finger, pose) cell at ``f * n + p``: the
         layout the finger IK answers in (its proposals need no copy)."""
         n = pose.shape[0]
-        H2W = transform_from_pose(pose)  # (n, 4, 4)
         R_O, t_O = self.object.pose.rotation, self.object.pose.position_m
-        R = R_O.T @ H2W[:, :3, :3].transpose(1, 0, 2).reshape(3, -1)  # H2O, coordinate-major
-        t = R_O.T @ (H2W[:, :3, 3] - t_O).T
+        H2W = matrix_from_euler_xyz(pose[:, 3:])  # (n, 3, 3)
+        R = R_O.T @ H2W.transpose(1, 0, 2).reshape(3, -1)  # H2O, coordinate-major
+        t = R_O.T @ (pose[:, :3] - t_O).T
         roots, palm_a, palm_u = self.rows.frames(R.reshape(3, n, 3), t)
         targets = self.rows.to_roots(roots, self.pad_targets_O)
         # the capsules in float32 (SEARCH_DTYPE): about 2x faster, errors of about 1e-7 m
