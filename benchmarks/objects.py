@@ -10,10 +10,10 @@ Sections (one function each; ``--only NAME`` runs one of them):
   every expert's proposal tested against the object, idle fingers, palm, self-overlap) and of
   ``GraspEvaluator.evaluate`` (the paper's point-only evaluation of the same contacts), both
   with the shipped finger IK, in the same process, alternating, median over ``--repeats``
-  runs; their ratio is the target's figure (at most 2). With ``--baseline-src DIR`` (the
-  ``src`` folder of an earlier checkout) the earlier object-aware evaluation runs in the same
-  alternation (imported as ``handgrasp_baseline``, on its own scenario objects), for a
-  before/after table measured under the same load. Writes
+  runs, wall-clock and CPU time; their ratio is the target's figure (at most 2). With
+  ``--baseline-src DIR`` (the ``src`` folder of an earlier checkout) the earlier object-aware
+  evaluation runs in the same alternation (imported as ``handgrasp_baseline``, on its own
+  scenario objects), for a before/after table measured under the same load. Writes
   ``benchmarks/results/objects_speed.json``.
 
     python benchmarks/objects.py [--only speed] [--poses 1000] [--repeats 7]
@@ -55,23 +55,28 @@ def near_reference_poses(scenario, n: int, rng: np.random.Generator) -> np.ndarr
     return np.clip(scenario.reference_pose + noise, b.lower, b.upper)
 
 
-def side_by_side(fns: dict, repeats: int, min_time: float = 0.2) -> dict:
-    """Median seconds per call of each function; the functions alternate within every run
-    (so a change of the machine's load touches them alike)."""
+def side_by_side(fns: dict, repeats: int, min_time: float = 0.2) -> tuple[dict, dict]:
+    """Median seconds per call of each function, wall-clock and CPU (this process's); the
+    functions alternate within every run (so a change of the machine's load touches them
+    alike). CPU time leaves out the time other agents' jobs hold the cores, not their share of
+    the caches and the memory bandwidth."""
     for fn in fns.values():
         fn()  # warm up
-    times: dict = {name: [] for name in fns}
+    wall: dict = {name: [] for name in fns}
+    cpu: dict = {name: [] for name in fns}
     for _ in range(repeats):
         for name, fn in fns.items():
-            n, t0 = 0, time.perf_counter()
+            n, t0, c0 = 0, time.perf_counter(), time.process_time()
             while True:
                 fn()
                 n += 1
                 elapsed = time.perf_counter() - t0
                 if elapsed >= min_time:
                     break
-            times[name].append(elapsed / n)
-    return {name: statistics.median(t) for name, t in times.items()}
+            wall[name].append(elapsed / n)
+            cpu[name].append((time.process_time() - c0) / n)
+    return ({name: statistics.median(t) for name, t in wall.items()},
+            {name: statistics.median(t) for name, t in cpu.items()})
 
 
 def baseline_package(src: Path):
@@ -103,30 +108,34 @@ def speed(args: argparse.Namespace) -> dict:
                 old_hand, ik, old.scenarios.get_scenario(name))
         fns = {key: (lambda e=e, p=poses: e.evaluate(p)) for key, e in evaluators.items()}
         load = os.getloadavg()[0]
-        t = side_by_side(fns, args.repeats)
-        ratio = t["object"] / t["point"]
+        t, c = side_by_side(fns, args.repeats)
+        ratio, cpu_ratio = t["object"] / t["point"], c["object"] / c["point"]
         records[name] = {
             "object": kind, "poses_n": args.poses,
             "object_aware_s": t["object"], "point_only_s": t["point"], "ratio": ratio,
+            "object_aware_cpu_s": c["object"], "point_only_cpu_s": c["point"],
+            "cpu_ratio": cpu_ratio,
             "object_aware_us_per_trial_step": t["object"] / args.poses * 1e6,
             "point_only_us_per_trial_step": t["point"] / args.poses * 1e6,
-            "meets_target": bool(ratio <= TARGET_RATIO), "load_average_1min": load,
+            "meets_target": bool(ratio <= TARGET_RATIO),
+            "meets_target_cpu": bool(cpu_ratio <= TARGET_RATIO), "load_average_1min": load,
         }
-        row = [name, kind, t["object"] * 1e3, t["point"] * 1e3, ratio]
+        row = [name, kind, t["object"] * 1e3, t["point"] * 1e3, ratio, cpu_ratio]
         if old is not None:
             records[name].update(before_s=t["before"], before_ratio=t["before"] / t["point"],
-                                 speed_up=t["before"] / t["object"])
+                                 before_cpu_s=c["before"], speed_up=t["before"] / t["object"])
             row[2:2] = [t["before"] * 1e3]
-            row[-1:-1] = [t["before"] / t["point"]]
+            row[-2:-2] = [t["before"] / t["point"]]
             row.append(t["before"] / t["object"])
         rows.append(row + [f"{load:.2f}"])
     load_after = os.getloadavg()
-    headers = ["scenario", "object", "object-aware ms", "point-only ms", "ratio"]
+    headers = ["scenario", "object", "object-aware ms", "point-only ms", "ratio", "CPU ratio"]
     if old is not None:
         headers = ["scenario", "object", "before ms", "object-aware ms", "point-only ms",
-                   "before ratio", "ratio", "speed-up"]
+                   "before ratio", "ratio", "CPU ratio", "speed-up"]
     table = print_table(headers + ["load"], rows)
-    print(f"\n{args.poses} poses a call, median of {args.repeats} runs; load average before "
+    print(f"\n{args.poses} poses a call, median of {args.repeats} runs (ms: wall-clock; CPU ratio: "
+          f"of this process's CPU time); load average before "
           f"{load_before[0]:.2f}, after {load_after[0]:.2f} (2 cores shared with other agents)")
     path = write_json("objects_speed", {
         "machine": machine(), "poses_n": args.poses, "repeats_n": args.repeats,
