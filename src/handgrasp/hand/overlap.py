@@ -14,7 +14,7 @@ gives the same numbers from joint angles while measuring only the pairs that can
    capsule's bounding box (in the hand frame H, grown by both radii) cannot meet it.
 3. *Bounding spheres.* Finger-finger pairs left whose capsules' centres lie farther apart than
    their half lengths and radii together cannot meet.
-4. The pairs left (on grasps near the built-in objects' reference postures, 3-6 of the 130 a
+4. The pairs left (on grasps near the built-in objects' reference postures, 2-6 of the 130 a
    posture) get the exact segment distance (:func:`segment_distance_rows`).
 
 Self-penetration does not depend on the hand pose: everything works in H. Arrays are

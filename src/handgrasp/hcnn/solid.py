@@ -7,12 +7,20 @@ the bone). For a hand pose:
 1. each involved target is expressed in its finger's root frame and every expert of the
    finger IK proposes joint angles (:func:`proposals`);
 2. each proposal's three segment capsules are tested against the object
-   (:meth:`~handgrasp.objects.shape.Shape.capsule_penetration_unchecked`), and per finger the
+   (:meth:`~handgrasp.objects.shape.Shape.capsule_depths_local`), and per finger the
    proposal with the least ``contact error + w_pen * penetration`` wins (collision-aware expert
    choice); a finger that is not involved takes, of a few fixed postures, the one that
    penetrates least;
 3. ``E = Σ contact errors + w_pen · Σ penetration depths (every finger capsule and the palm) +
-   w_self · Σ overlaps between fingers``.
+   w_self · Σ overlaps between fingers`` (:class:`~handgrasp.hand.overlap.SelfOverlap`).
+
+How it runs for a batch (the search's hot path, benchmarks/objects.py, docs/benchmarks.md):
+the hand frames are composed with the object's once, into every root frame and palm capsule
+in the object's frame (one matrix product, :class:`~handgrasp.hand.capsule_rows.CapsuleRows`);
+the capsules are coordinate rows in float32 (:data:`SEARCH_DTYPE`); the closest expert of every
+finger is tested first, together with the palm, then in one more pass every other expert whose
+contact error is below the best cost so far (the same choice as testing them one by one in
+increasing error), skipping those whose joints alone are already too deep to win.
 
 The reward stays ``r = 1 - tanh(E / E_scale)`` plus the noise, so every search runs on it
 unchanged. The weights are :class:`CollisionWeights` (chosen by measured sweeps, README).

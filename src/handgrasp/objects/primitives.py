@@ -11,7 +11,7 @@ These are exact everywhere, edges and corners included: outside, the closest poi
 clamp of p onto the solid and the normal points from it to p; inside, the closest point is on
 the nearest face (ties: the first axis, x before y before z; the side wall before the caps).
 Capsule penetration is exact for the sphere (segment to centre distance) and uses the convex
-tangent steps of :mod:`.segments` for the box and the cylinder (within 0.001 mm of the exact
+tangent steps of :mod:`.segments` for the box and the cylinder (within 0.01 mm of the exact
 minimum; the two ends and on average a fraction of a step per capsule near a grasp).
 """
 

@@ -121,7 +121,8 @@ class SolidBase:
         Notes
         -----
         Accuracy is that of :mod:`.segments` for the shape's kind: the sphere exact, box and
-        cylinder within 0.03 mm for capsules 20-50 mm long, meshes see :class:`MeshObject`.
+        cylinder within 0.01 mm of the exact minimum (``segments.CONVEX_TOL_M``), meshes see
+        :class:`MeshObject`.
         """
         a = as_float_array(a, "capsule start a", (3,))
         b = as_float_array(b, "capsule end b", (3,))
