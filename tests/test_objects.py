@@ -326,6 +326,18 @@ def test_mesh_far_from_and_outside_its_grid(mug):
     n = mug.normal(p[:2])
     assert_close(np.linalg.norm(n, axis=1), [1.0, 1.0], atol=1e-12)
     assert_close(mug.capsule_penetration([0.3, 0, 0], [0.4, 0, 0], 0.01), 0.0, atol=0)
+    # the capsule search's coordinate rows (float64 and float32) answer as the public queries
+    rng = np.random.default_rng(3)
+    q = np.r_[p, mug.grid.upper + rng.uniform(0.0, 0.02, (20, 3)),
+              mug.grid.origin - rng.uniform(0.0, 0.02, (20, 3)), rng.uniform(-0.06, 0.06, (20, 3))]
+    u = rng.normal(size=q.shape)
+    d, g = mug.grid.distance_gradient(q)
+    for dtype, atol in ((np.float64, 1e-12), (np.float32, 1e-6)):
+        rows, u_rows = q.T.astype(dtype), u.T.astype(dtype)
+        assert_close(mug.grid.distance_rows(rows), d, atol=atol, what="distance rows")
+        d_rows, slope = mug.grid.distance_slope_rows(rows, u_rows)
+        assert_close(d_rows, d, atol=atol, what="distance")
+        assert_close(slope, np.sum(g * u, -1), atol=atol * 10, what="slope")
 
 
 @pytest.mark.parametrize("fmt", ["stl", "obj", "ply"])
@@ -419,6 +431,60 @@ def test_capsule_penetration_of_primitives_within_a_tenth_of_a_millimetre(k):
         assert_close(got, ref, atol=1e-5, what="sphere exact")
 
 
+def golden_minimum(f, a, b, iterations=90):
+    """Reference for f convex along segments a-b (N, 3): golden-section search, exact to
+    rounding (the bracket shrinks by 0.618 a step: 1e-19 of the length after 90)."""
+    lo, hi = np.zeros(len(a)), np.ones(len(a))
+    g = (np.sqrt(5.0) - 1.0) / 2.0
+
+    def at(t):
+        return f(a + t[:, None] * (b - a))
+
+    for _ in range(iterations):
+        m1, m2 = hi - g * (hi - lo), lo + g * (hi - lo)
+        left = at(m1) < at(m2)
+        hi, lo = np.where(left, m2, hi), np.where(left, lo, m1)
+    return np.minimum(at(0.5 * (lo + hi)), np.minimum(at(lo * 0), at(lo * 0 + 1)))
+
+
+@pytest.mark.parametrize("k", range(2), ids=["box", "cylinder"])
+def test_convex_capsule_search_is_within_its_tolerance_of_the_exact_minimum(k):
+    """:func:`min_convex` stops a segment once its lower bound (tangents of a convex f) is
+    within CONVEX_TOL_M of its least value, or reaches the radius: every depth is within that
+    tolerance of the exact one, never above it, and capsules that do not touch get 0."""
+    from handgrasp.objects.segments import CONVEX_TOL_M
+
+    shape = primitives(Pose([0.0, 0.01, 0.02], [5, 10, 15]))[k]
+    a, b, r = random_capsules(shape, np.random.default_rng(10 + k), 3000)
+    # segments along a face, across an edge and through a corner region as well
+    corner = shape.pose.to_world(np.array([0.05, -0.0225, 0.1]) if k == 0 else
+                                 np.array([0.033, 0.0, 0.06]))
+    rng = np.random.default_rng(20 + k)
+    a = np.r_[a, corner + rng.uniform(-0.02, 0.02, (500, 3))]
+    b = np.r_[b, corner + rng.uniform(-0.03, 0.03, (500, 3))]
+    r = np.r_[r, rng.uniform(0.005, 0.01, 500)]
+    exact = np.maximum(r - golden_minimum(shape.signed_distance, a, b), 0.0)
+    got = shape.capsule_penetration(a, b, r)
+    assert np.mean(exact > 0) > 0.3
+    assert np.all(got <= exact + 1e-12)  # every answer is f at a point of the segment
+    assert_close(got, exact, atol=CONVEX_TOL_M + 1e-12, what="depth vs golden section")
+    # the grasp search's float32 rows: the same within float32 rounding (about 1e-7 m)
+    a_O, b_O = shape.pose.to_local(a), shape.pose.to_local(b)
+    got32 = shape.capsule_depths_local(np.ascontiguousarray(a_O.T, np.float32),
+                                       np.ascontiguousarray((b_O - a_O).T, np.float32),
+                                       r.astype(np.float32))
+    assert got32.dtype == np.float32
+    assert_close(got32, exact, atol=CONVEX_TOL_M + 1e-6, what="float32 vs golden section")
+    # out of steps before settling (tol 0: never by the bound), each segment keeps the least
+    # value it found, monotone in the steps and close to the minimum after twelve
+    from handgrasp.objects.segments import min_convex
+
+    rows = np.ascontiguousarray(a_O.T), np.ascontiguousarray((b_O - a_O).T)
+    least = [min_convex(shape._sdf_slope_rows, *rows, r, tol=0.0, steps=k) for k in (0, 2, 12)]
+    assert np.all(least[1] <= least[0]) and np.all(least[2] <= least[1])
+    assert_close(np.maximum(r - least[2], 0.0), exact, atol=1e-7, what="twelve steps")
+
+
 def test_capsule_penetration_of_the_mug(coarse_mug):
     mug = coarse_mug
     a, b, r = random_capsules(mug, np.random.default_rng(7), 300)
@@ -430,6 +496,15 @@ def test_capsule_penetration_of_the_mug(coarse_mug):
     assert grazing.sum() > 50
     assert np.percentile(err[grazing], 99) <= 0.05e-3 and err[grazing].max() <= 0.2e-3
     assert err.max() <= np.linalg.norm(b - a, axis=1).max() / 16  # a missed dip: L / (2 (S-1))
+    # the grasp search's float32 rows (the grid's float32 values): float32 rounding, but where
+    # it tips the choice of the dip (rare), the method's own error
+    a_O, b_O = mug.pose.to_local(a), mug.pose.to_local(b)
+    got32 = mug.capsule_depths_local(np.ascontiguousarray(a_O.T, np.float32),
+                                     np.ascontiguousarray((b_O - a_O).T, np.float32),
+                                     r.astype(np.float32))
+    diff = np.abs(got32 - got)
+    assert got32.dtype == np.float32 and np.percentile(diff, 99) <= 1e-6
+    assert diff[grazing].max() <= 0.2e-3
 
 
 def test_capsules_far_away_do_not_touch():

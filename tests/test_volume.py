@@ -37,6 +37,51 @@ def test_segment_distance_against_brute_force_and_a_loop():
     assert_close(d, loop, atol=0)
 
 
+def test_float32_segment_distance_at_every_angle():
+    """The search's float32 segment distance (cross products, no cancelling difference) against
+    the float64 reference, for segments 15-55 mm long a few centimetres apart, from parallel to
+    crossing: within 1e-7 m (measured about 2e-8)."""
+    from handgrasp.hand.overlap import segment_distance_rows
+
+    rng = np.random.default_rng(11)
+    n = 20_000
+    for angle in (0.0, 1e-6, 1e-4, 3e-4, 1e-3, 1e-2, 0.1, 1.0, 3.0):
+        p0 = rng.uniform(-0.1, 0.1, (n, 3))
+        u = rng.normal(size=(n, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        w = rng.normal(size=(n, 3))
+        w -= np.sum(w * u, 1, keepdims=True) * u
+        w /= np.linalg.norm(w, axis=1, keepdims=True)
+        d1 = rng.uniform(0.015, 0.055, (n, 1)) * u
+        d2 = rng.uniform(0.015, 0.055, (n, 1)) * (np.cos(angle) * u + np.sin(angle) * w)
+        q0 = p0 + rng.normal(0, 0.02, (n, 3))
+        ref = segment_distance(p0, p0 + d1, q0, q0 + d2)
+        rows = [np.ascontiguousarray(x.T, np.float32) for x in (p0, d1, q0, d2)]
+        got = segment_distance_rows(*rows)
+        assert got.dtype == np.float32
+        assert_close(got, ref, atol=1e-7, what=f"angle {angle}")
+
+
+def test_culled_self_overlap_equals_every_pair_measured():
+    """SelfOverlap drops pairs by finger planes and palm boxes and measures the rest: the
+    same overlaps as measuring every pair, for random postures of every hand size (its float32
+    trigonometry: 1e-8 m) and for fists and crossed fingers that do overlap."""
+    from handgrasp.hand.overlap import SelfOverlap
+
+    for hand, shape, rng in crossed_cases():
+        vol = HandVolume(hand)
+        q = postures_limits_and_inside(hand, rng, shape + (40,))
+        lo, hi = hand.joint_limits[..., 0], hand.joint_limits[..., 1]
+        q[..., :10, :, 0] = rng.choice([lo[:, 0], hi[:, 0]], axis=0)[None]  # splayed, crossed
+        q[..., 10:20, :, 1:] = hi[:, 1:]  # fists
+        flat = q.reshape(-1, 5, 4)
+        ref = vol.self_penetration(vol.capsules_world(np.zeros(6), flat))
+        got = SelfOverlap(vol)(flat)
+        assert (ref > 0).sum() > 20
+        assert_close(got, ref, atol=1e-7, what="culled vs every pair")
+        assert np.all(((got > 0) == (ref > 0)) | (np.maximum(got, ref) < 1e-7))
+
+
 def test_crossing_segments_have_zero_distance():
     d = segment_distance(np.array([-1.0, 0, 0]), np.array([1.0, 0, 0]),
                          np.array([0, -1.0, 0]), np.array([0, 1.0, 0]))

@@ -7,12 +7,20 @@ the bone). For a hand pose:
 1. each involved target is expressed in its finger's root frame and every expert of the
    finger IK proposes joint angles (:func:`proposals`);
 2. each proposal's three segment capsules are tested against the object
-   (:meth:`~handgrasp.objects.shape.Shape.capsule_penetration_unchecked`), and per finger the
+   (:meth:`~handgrasp.objects.shape.Shape.capsule_depths_local`), and per finger the
    proposal with the least ``contact error + w_pen * penetration`` wins (collision-aware expert
    choice); a finger that is not involved takes, of a few fixed postures, the one that
    penetrates least;
 3. ``E = Σ contact errors + w_pen · Σ penetration depths (every finger capsule and the palm) +
-   w_self · Σ overlaps between fingers``.
+   w_self · Σ overlaps between fingers`` (:class:`~handgrasp.hand.overlap.SelfOverlap`).
+
+How it runs for a batch (the search's hot path, benchmarks/objects.py, docs/benchmarks.md):
+the hand frames are composed with the object's once, into every root frame and palm capsule
+in the object's frame (one matrix product, :class:`~handgrasp.hand.capsule_rows.CapsuleRows`);
+the capsules are coordinate rows in float32 (:data:`SEARCH_DTYPE`); the closest expert of every
+finger is tested first, together with the palm, then in one more pass every other expert whose
+contact error is below the best cost so far (the same choice as testing them one by one in
+increasing error), skipping those whose joints alone are already too deep to win.
 
 The reward stays ``r = 1 - tanh(E / E_scale)`` plus the noise, so every search runs on it
 unchanged. The weights are :class:`CollisionWeights` (chosen by measured sweeps, README).
@@ -27,11 +35,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..hand import Hand
-from ..hand.kinematics import chain_points, chain_tips, world_to_root_points
-from ..hand.rotations import transform_from_pose, transform_points
-from ..hand.volume import N_PALM, PART_NAMES, HandVolume, segment_distance
+from ..hand.capsule_rows import CapsuleRows
+from ..hand.kinematics import chain_tips
+from ..hand.overlap import SelfOverlap
+from ..hand.rotations import matrix_from_euler_xyz
+from ..hand.volume import N_PALM, PART_NAMES, HandVolume
 
 Array = NDArray[np.float64]
+Index = NDArray[np.intp]
+
+#: The dtype of the capsules' geometry in the search: float32 rounding (about 1e-7 m on a
+#: depth) is 100 times below the capsule search's tolerance (segments.CONVEX_TOL_M), and NumPy
+#: is about twice as fast on it.
+SEARCH_DTYPE = np.float32
+#: Poses evaluated at once: the arrays of one chunk stay in the CPU's cache (per pose about
+#: 15 capsules of 7 rows; larger chunks are slower per pose on this machine, smaller ones pay
+#: NumPy's call overhead more often).
+CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -120,6 +140,9 @@ class SolidGraspEvaluator:
     volume: HandVolume = field(init=False, repr=False)
     pad_targets: Array = field(init=False, repr=False)
     idle: Array = field(init=False, repr=False)
+    overlap: SelfOverlap = field(init=False, repr=False)
+    rows: CapsuleRows = field(init=False, repr=False)
+    pad_targets_O: Array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         volume = HandVolume(self.hand)
@@ -127,6 +150,9 @@ class SolidGraspEvaluator:
         pads = self.contacts + volume.pad_radius[:, None] * self.normals
         object.__setattr__(self, "pad_targets", np.where(self.involved[:, None], pads, 0.0))
         object.__setattr__(self, "idle", idle_postures(self.hand))
+        object.__setattr__(self, "overlap", SelfOverlap(volume))
+        object.__setattr__(self, "rows", CapsuleRows(volume))
+        object.__setattr__(self, "pad_targets_O", self.object.pose.to_local(self.pad_targets))
 
     @classmethod
     def for_scenario(cls, hand: Hand, ik: Any, scenario: Any,
@@ -137,103 +163,196 @@ class SolidGraspEvaluator:
     # ------------------------------------------------------------------------- evaluation
     def evaluate(self, pose: NDArray) -> tuple[Array, Array, Array]:
         """E, the contact errors (..., 5) and the joint angles (..., 5, 4) of hand poses
-        (..., 6): the interface every search uses."""
-        ev = self.details(pose)
-        return ev.total, ev.contact_errors, ev.q
+        (..., 6): the interface every search uses (what :meth:`details` measures, without
+        assembling its per-part and per-pair arrays)."""
+        return self._run(pose, full=False)
 
     def details(self, pose: NDArray) -> Evaluation:
         """The whole evaluation of hand poses (..., 6), metres and radians.
 
         The collision-aware choice tests experts in increasing order of their contact error
-        and stops for a finger once no untested expert can beat the best cost found (the cost
-        is at least the contact error), so most fingers test one or two experts.
+        and keeps, per finger, the least cost; an expert whose contact error is at least the
+        best cost found cannot beat it (the cost is at least the contact error) and is not
+        tested. The closest expert goes first, for every finger at once; then every other
+        expert that can still win, all at once (the same choice as testing them one by one).
+        Poses go in chunks of :data:`CHUNK`.
         """
+        return Evaluation(*self._run(pose, full=True))
+
+    def _run(self, pose: NDArray, full: bool) -> tuple[Array, ...]:
         pose = self.hand.check_pose(pose)  # the one check of the poses
         lead = pose.shape[:-1]
-        flat_pose = pose.reshape(-1, 6)
-        n = flat_pose.shape[0]
-        H2W = transform_from_pose(flat_pose)  # (N, 4, 4)
-        root2W = np.matmul(H2W[:, None], self.hand.root2hand)  # (N, 5, 4, 4)
-        targets = world_to_root_points(self.hand.root2hand, H2W, self.pad_targets)
-        qk, errk = proposals(self.ik, self.hand, targets)  # (N, 5, K, 4), (N, 5, K)
+        flat = pose.reshape(-1, 6)
+        parts = [self._chunk(flat[i:i + CHUNK], full) for i in range(0, len(flat), CHUNK)] or [
+            self._chunk(flat, full)]
+        joined = [np.concatenate(x) if len(parts) > 1 else x[0] for x in zip(*parts, strict=True)]
+        shapes = [(), (5,), (5, 4), (len(PART_NAMES),), (len(self.volume.pairs),)]
+        return tuple(x.reshape(lead + shape) for x, shape in zip(joined, shapes, strict=False))
+
+    def _chunk(self, pose: Array, full: bool) -> tuple[Array, ...]:
+        """:meth:`details` of poses (n, 6): E, contact errors, q, and if ``full`` the depths by
+        part and the overlaps.
+
+        Inside, every array is finger-major, a (finger, pose) cell at ``f * n + p``: the
+        layout the finger IK answers in (its proposals need no copy)."""
+        n = pose.shape[0]
+        R_O, t_O = self.object.pose.rotation, self.object.pose.position_m
+        H2W = matrix_from_euler_xyz(pose[:, 3:])  # (n, 3, 3)
+        R = R_O.T @ H2W.transpose(1, 0, 2).reshape(3, -1)  # H2O, coordinate-major
+        t = R_O.T @ (pose[:, :3] - t_O).T
+        roots, palm_a, palm_u = self.rows.frames(R.reshape(3, n, 3), t)
+        targets = self.rows.to_roots(roots, self.pad_targets_O)
+        # the capsules in float32 (SEARCH_DTYPE): about 2x faster, errors of about 1e-7 m
+        roots, palm_a, palm_u = (x.astype(SEARCH_DTYPE) for x in (roots, palm_a, palm_u))
+        qk, errk = proposals(self.ik, self.hand, targets)  # (n, 5, K, 4), (n, 5, K)
+        qk = np.ascontiguousarray(qk.transpose(1, 2, 3, 0))  # (5, K, 4, n): no copy (FCNN)
+        errk = np.ascontiguousarray(errk.transpose(1, 2, 0))  # (5, K, n)
+        q = np.empty((4, 5, n))  # (joint, finger, pose)
+        q[:] = self.idle[0].T[:, :, None]
+        contact = np.zeros((5, n))
+        depth = np.zeros((3, 5, n))  # (segment, finger, pose)
+        palm_r = np.repeat(self.volume.radii[:N_PALM].astype(SEARCH_DTYPE), n)
+        palm_reach = np.repeat(self.rows.palm_reach.astype(SEARCH_DTYPE), n)
+        d_palm = self._choose(roots, qk, errk, q.reshape(4, -1), contact.reshape(-1),
+                              depth.reshape(3, -1), (palm_a, palm_u, palm_r, palm_reach))
         w = self.weights
-        q = np.broadcast_to(self.idle[0], (n, 5, 4)).copy()
-        contact = np.zeros((n, 5))
-        d_fingers = np.zeros((n, 5, 3))
-        inv = self.involved
-        if inv.any():
-            order = np.argsort(errk, axis=-1)
-            best = np.full((n, 5), np.inf)
-            for rank in range(qk.shape[2]):
-                k = order[..., rank]
-                err = np.take_along_axis(errk, k[..., None], axis=-1)[..., 0]
-                need = inv & (err < best) & np.isfinite(err)
-                if not need.any():
-                    break
-                rows, fingers = np.nonzero(need)
-                qs = qk[rows, fingers, k[need]]
-                depth = self._finger_depths(root2W[rows, fingers], qs, fingers)  # (M, 3)
-                cost = err[need] + w.penetration * depth.sum(-1)
-                win = cost < best[need]
-                r, f = rows[win], fingers[win]
-                best[r, f], q[r, f] = cost[win], qs[win]
-                contact[r, f], d_fingers[r, f] = err[need][win], depth[win]
-        if not inv.all():  # idle fingers: the fixed posture that penetrates least
-            rows, fingers = np.nonzero(np.broadcast_to(~inv, (n, 5)))
-            c = self.idle.shape[0]
-            qs = self.idle[:, fingers].transpose(1, 0, 2).reshape(-1, 4)  # (M * C, 4)
-            depth = self._finger_depths(np.repeat(root2W[rows, fingers], c, axis=0), qs,
-                                        np.repeat(fingers, c)).reshape(-1, c, 3)
-            pick = np.argmin(depth.sum(-1), axis=-1)
-            m = np.arange(rows.size)
-            q[rows, fingers] = qs.reshape(-1, c, 4)[m, pick]
-            d_fingers[rows, fingers] = depth[m, pick]
-        palm_W = transform_points(H2W[:, None, None], self.volume.palm_H)  # (N, 4, 2, 3)
-        d_palm = self._depths(palm_W[..., 0, :], palm_W[..., 1, :],
-                              np.broadcast_to(self.volume.radii[:N_PALM], (n, N_PALM)))
-        overlap = self._self_overlap(flat_pose, q)
-        total = (contact.sum(-1) + w.penetration * (d_fingers.sum((-1, -2)) + d_palm.sum(-1))
-                 + w.self_penetration * overlap.sum(-1))
-        by_part = np.concatenate([d_palm.max(-1, keepdims=True), d_fingers.reshape(n, 15)], -1)
-        return Evaluation(total.reshape(lead), contact.reshape(lead + (5,)),
-                          q.reshape(lead + (5, 4)), by_part.reshape(lead + (len(PART_NAMES),)),
-                          overlap.reshape(lead + overlap.shape[-1:]))
+        d_palm = d_palm.reshape(N_PALM, n)
+        if full:
+            overlap = self.overlap.from_rows(q)
+            overlap_sum = overlap.sum(-1)
+        else:
+            overlap_sum = self.overlap.totals(q)
+        total = (contact.sum(0) + w.penetration * (depth.sum((0, 1)) + d_palm.sum(0))
+                 + w.self_penetration * overlap_sum)
+        if not full:
+            return total, contact.T, q.transpose(2, 1, 0)
+        by_part = np.concatenate([d_palm.max(0)[:, None], depth.transpose(2, 1, 0).reshape(n, 15)],
+                                 -1)
+        return total, contact.T, q.transpose(2, 1, 0), by_part, overlap
 
-    def _depths(self, a: Array, b: Array, radius: Array) -> Array:
-        """Capsule depths into the object, (...,) from ends (..., 3): capsules whose segment
-        midpoint is farther than half their length plus their radius from the surface cannot
-        touch it (the signed distance is 1-Lipschitz) and skip the exact query."""
-        shape = radius.shape
-        a, b, r = a.reshape(-1, 3), b.reshape(-1, 3), radius.reshape(-1)
-        half = 0.5 * np.sqrt(np.sum((b - a) ** 2, -1))
-        near = self.object.signed_distance_unchecked(0.5 * (a + b)) < half + r
-        out = np.zeros(r.shape)
-        if near.any():
-            out[near] = self.object.capsule_penetration_unchecked(a[near], b[near], r[near])
-        return out.reshape(shape)
+    def _choose(self, roots: Array, qk: Array, errk: Array, q: Array, contact: Array,
+                depth: Array, palm: tuple[Array, Array, Array, Array]) -> Array:
+        """The collision-aware expert choice and the idle fingers' postures (see
+        :meth:`details`) on finger-major cells: proposals ``qk`` (5, K, 4, n) and their errors
+        ``errk`` (5, K, n); fills q (4, 5 n), contact (5 n,) and depth (3, 5 n) in place;
+        returns the palm capsules' depths (measured in the first pass)."""
+        _, K, n = errk.shape
+        w_pen = self.weights.penetration
+        err = errk.reshape(5, K, n)
+        # 1. the closest expert of every involved finger, and every idle posture
+        e0 = err[:, 0].copy()
+        k0 = np.zeros((5, n), dtype=np.intp)
+        for k in range(1, K):  # the first least error
+            closer = err[:, k] < e0
+            np.copyto(e0, err[:, k], where=closer)
+            k0[closer] = k
+        e0, k0 = e0.reshape(-1), k0.reshape(-1)
+        finger = np.repeat(np.arange(5), n)
+        pose = np.tile(np.arange(n), 5)
+        every_finger = bool(self.involved.all())
+        all_cells = every_finger and bool(np.isfinite(e0).all())
+        if all_cells:  # the usual case: no masks to apply
+            cell, rows = np.arange(5 * n), slice(None)
+        else:
+            cell = rows = np.flatnonzero(self.involved[finger] & np.isfinite(e0))
+        base = ((finger[cell] * K + k0[cell]) * 4) * n + pose[cell]  # joint 0 of each choice
+        qs = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])  # (4, M)
+        c = len(self.idle)
+        if every_finger:
+            d, d_palm = self._finger_depths(roots, None if all_cells else cell, qs, palm)
+        else:
+            idle_cell = np.flatnonzero(~self.involved[finger])
+            qs_idle = self.idle[:, finger[idle_cell]].transpose(2, 0, 1).reshape(4, -1)
+            d, d_palm = self._finger_depths(roots, np.concatenate([cell, np.tile(idle_cell, c)]),
+                                            np.concatenate([qs, qs_idle], axis=1), palm)
+            d, d_idle = d[:, :len(cell)], d[:, len(cell):]
+            # idle fingers: the fixed posture (of C) that penetrates least
+            pick = np.argmin(d_idle.sum(0).reshape(c, -1), axis=0)
+            m = np.arange(idle_cell.size)
+            q[:, idle_cell] = qs_idle.reshape(4, c, -1)[:, pick, m]
+            depth[:, idle_cell] = d_idle.reshape(3, c, -1)[:, pick, m]
+        best = e0[rows] + w_pen * d.sum(0)
+        q[:, rows] = qs
+        contact[rows] = e0[rows]
+        depth[:, rows] = d
+        if K == 1 or cell.size == 0:
+            return d_palm
+        # 2. every other expert that can still win: its contact error below the best cost
+        rest = err.transpose(1, 0, 2).reshape(K, -1)[:, rows]  # (K, M), inf for unused slots
+        may = rest < best
+        may.reshape(-1)[k0[cell] * cell.size + np.arange(cell.size)] = False
+        flat = np.flatnonzero(may)
+        if flat.size == 0:
+            return d_palm
+        k, col = np.divmod(flat, cell.size)
+        c2 = cell[col]
+        base = ((finger[c2] * K + k) * 4) * n + pose[c2]
+        qs2 = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])
+        d2, _ = self._finger_depths(roots, c2, qs2, bar=(best[col] - rest.reshape(-1)[flat])
+                                    / w_pen)
+        cost = np.full(rest.size, np.inf)
+        cost[flat] = rest.reshape(-1)[flat] + w_pen * d2.sum(0)
+        slot = np.full(rest.size, -1)
+        slot[flat] = np.arange(flat.size)
+        cost, slot = cost.reshape(K, -1), slot.reshape(K, -1)
+        # in increasing contact error, the first least cost wins: least (cost, error, expert)
+        best_err = e0[rows]
+        pick = np.full(cell.size, -1)
+        for j in range(K):
+            win = (cost[j] < best) | ((cost[j] == best) & (rest[j] < best_err))
+            np.copyto(best, cost[j], where=win)
+            np.copyto(best_err, rest[j], where=win)
+            np.copyto(pick, slot[j], where=win)
+        won = np.flatnonzero(pick >= 0)
+        j = pick[won]
+        q[:, cell[won]] = qs2.take(j, axis=1)
+        contact[cell[won]] = rest.reshape(-1)[flat[j]]
+        depth[:, cell[won]] = d2.take(j, axis=1)
+        return d_palm
 
-    def _finger_depths(self, root2W: Array, q: Array, fingers: NDArray[np.int64]) -> Array:
-        """Depths of the three segment capsules of finger postures ``q`` (M, 4) of fingers
-        ``fingers`` (M,), their root frames ``root2W`` (M, 4, 4): shape (M, 3)."""
-        lengths = self.hand.segment_lengths[fingers][:, None]  # (M, 1, 3)
-        pts = transform_points(root2W[:, None], chain_points(q[:, None], lengths)[:, 0])
-        radii = self.volume.segment_radii[fingers]
-        return self._depths(pts[:, :3], pts[:, 1:], radii)
+    def _finger_depths(self, roots: Array, cell: Index | None, q: Array,
+                       palm: tuple[Array, Array, Array, Array] | None = None,
+                       bar: Array | None = None) -> tuple[Array, Array]:
+        """Depths (3, M) of the three segment capsules of finger postures ``q`` (4, M) at
+        finger-major cells ``cell`` (M,) of ``roots`` (:meth:`CapsuleRows.frames`; None: every
+        cell, in order), and those of the ``palm`` capsules (coordinate rows a, u and radii)
+        in the same query.
 
-    def _self_overlap(self, pose: Array, q: Array) -> Array:
-        """Overlap of every self-penetration pair (N, P); pairs whose capsules' bounding
-        spheres are apart are 0 without the exact segment distance."""
-        v = self.volume
-        ends = v.capsules_world(pose, q)  # (N, 19, 2, 3)
-        centre = ends.mean(-2)
-        reach = 0.5 * np.sqrt(np.sum((ends[..., 1, :] - ends[..., 0, :]) ** 2, -1)) + v.radii
-        i, j = v.pairs[:, 0], v.pairs[:, 1]
-        gap = np.sqrt(np.sum((centre[:, i] - centre[:, j]) ** 2, -1)) - reach[:, i] - reach[:, j]
-        out = np.zeros(gap.shape)
-        close = gap < 0
-        if close.any():
-            nn, pp = np.nonzero(close)
-            a, b = ends[nn, i[pp]], ends[nn, j[pp]]
-            d = segment_distance(a[:, 0], a[:, 1], b[:, 0], b[:, 1])
-            out[nn, pp] = np.maximum(0.0, v.radii[i[pp]] + v.radii[j[pp]] - d)
-        return out
+        With ``bar`` (M,), a posture whose summed depth must stay below it to matter: one
+        whose capsules are deeper than that already at their ends (a lower bound of a
+        capsule's depth: the signed distance at one of its points; four distances at the
+        joints) is answered ``inf`` without the capsule search."""
+        m = q.shape[1]
+        n = roots.shape[2] // 5
+        extra = 0 if palm is None or bar is not None else palm[2].size
+        if cell is None:
+            a, u, r, reach = self.rows.finger_capsules(roots, q, np.repeat(np.arange(5), n),
+                                                       extra)
+        else:
+            a, u, r, reach = self.rows.finger_capsules(np.take(roots, cell, axis=2), q,
+                                                       cell // n, extra)
+        if extra:  # the palm's capsules in the same query
+            for x, y in zip((a, u, r, reach), palm, strict=True):
+                x[..., 3 * m:] = y
+        keep = None
+        if bar is not None:  # each capsule is at least as deep as its ends (its joints)
+            f = self.object._sdf_rows(np.concatenate([a, a[:, 2 * m:] + u[:, 2 * m:]], 1))
+            ends = np.minimum(f[:3 * m], f[m:])  # (3 M): the shallower end of each capsule
+            low = np.maximum(r - ends, 0.0).reshape(3, m).sum(0)
+            keep = np.flatnonzero(low <= bar)
+            if keep.size == m:
+                keep = None
+            else:
+                rows = np.concatenate([keep, keep + m, keep + 2 * m])
+                a, u, r, reach = (np.take(a, rows, axis=1), np.take(u, rows, axis=1), r[rows],
+                                  reach[rows])
+        if palm is not None and not extra:
+            a, u, r, reach = (np.concatenate([x, y], axis=-1) for x, y in zip(
+                (a, u, r, reach), palm, strict=True))
+        mk = m if keep is None else keep.size
+        d = self.object.capsule_depths_local(a, u, r, reach)
+        if keep is None:
+            return d[:3 * mk].reshape(3, mk), d[3 * mk:]
+        out = np.full((3, m), np.inf)
+        out[:, keep] = d[:3 * mk].reshape(3, mk)
+        return out, d[3 * mk:]

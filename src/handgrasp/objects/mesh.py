@@ -13,7 +13,7 @@ from __future__ import annotations
 import io
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import trimesh
@@ -102,8 +102,10 @@ class MeshObject(SolidBase):
     1 mm inside the object (grazing contact, what a grasp should end with); deeper segments can
     miss a narrow dip between samples by up to ``L / (2 (S - 1))`` (3 mm for L = 50 mm; measured
     at most 1.3 mm, p99 0.2 mm) (benchmarks/sdf.py).
-    Cost: one grid query at the midpoint, then, for capsules that may touch, S + k grid queries
-    with normals.
+    Cost: capsules are first clipped to the part that can reach the surface (the grid's box
+    grown by what a capsule can reach; see :meth:`capsule_depths_local`), then one grid query
+    at the midpoint, then, for capsules that may touch, S + k grid queries with gradients. The
+    grasp search queries in float32 (the grid's own values; errors of about 1e-8 m).
 
     Attributes
     ----------
@@ -125,6 +127,8 @@ class MeshObject(SolidBase):
     grid: SDFGrid = field(repr=False)
     pose: Pose = field(default_factory=Pose)
     from_cache: bool = field(default=False, repr=False)
+    #: The midpoint test's margin covers the grid's error twice.
+    prune_margin_m: ClassVar[float] = PRUNE_MARGIN_M
 
     def __post_init__(self) -> None:
         if not isinstance(self.pose, Pose):
@@ -136,6 +140,10 @@ class MeshObject(SolidBase):
         centre = 0.5 * (lo + hi)
         radius = float(np.max(np.linalg.norm(self.mesh.vertices - centre, axis=1)))
         object.__setattr__(self, "_bound", (centre, radius))
+        # how far the grid's box reaches beyond the mesh on every side: a point farther than
+        # that beyond the box is at least this plus its distance to the box from the surface
+        clearance = min(float(np.min(lo - self.grid.origin)), float(np.min(self.grid.upper - hi)))
+        object.__setattr__(self, "_clearance", max(clearance, 0.0))
 
     @classmethod
     def from_file(cls, path: str | Path, scale: float = 1.0, pose: Pose | None = None,
@@ -180,17 +188,41 @@ class MeshObject(SolidBase):
         d, n = self.grid.distance_normal(p)
         return p - d[..., None] * n
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        """Capsules whose midpoint is farther than ``radius + L/2 + PRUNE_MARGIN_M`` from the
-        surface cannot touch it (the distance is 1-Lipschitz; the margin covers the grid's
-        error twice) and are answered ``inf`` from one query; the rest by :func:`min_sampled`."""
-        half = 0.5 * np.sqrt(np.einsum("ij,ij->i", b - a, b - a))
-        near = self.grid.distance(0.5 * (a + b)) - half - PRUNE_MARGIN_M < radius
-        out = np.full(len(a), np.inf)
-        if near.any():
-            out[near] = min_sampled(self.grid.distance_gradient, a[near], b[near],
-                                    CAPSULE_SAMPLES, CAPSULE_STEPS)
+    def _sdf_rows(self, p: Array) -> Array:
+        return self.grid.distance_rows(p)
+
+    def capsule_depths_local(self, a: Array, u: Array, radius: Array,
+                             reach: Array | None = None) -> Array:
+        """:meth:`SolidBase.capsule_depths_local` on the part of each segment that can reach
+        the surface.
+
+        A point beyond the grid's box by more than ``radius - clearance`` (the clearance: how
+        far the box reaches beyond the mesh on every side) is farther than ``radius`` from the
+        surface, so each segment is first clipped to the box grown by that plus PRUNE_MARGIN_M
+        (a segment that misses it cannot touch): the midpoint test and the samples then land
+        where the grid answers (its slow path beyond the box took most of the mug's midpoints
+        and half its samples), L / (S - 1) apart or closer."""
+        grow = (np.maximum(radius - self._clearance, 0.0) + PRUNE_MARGIN_M).astype(a.dtype)
+        lo = self.grid.origin.astype(a.dtype)[:, None] - grow
+        hi = self.grid.upper.astype(a.dtype)[:, None] + grow
+        with np.errstate(divide="ignore", invalid="ignore"):  # u_k = 0: ±inf, or nan on a face
+            t_lo, t_hi = (lo - a) / u, (hi - a) / u
+        t0 = np.nan_to_num(np.fmax(np.fmin(t_lo, t_hi).max(0), 0.0), nan=0.0)
+        t1 = np.nan_to_num(np.fmin(np.fmax(t_lo, t_hi).min(0), 1.0), nan=1.0)
+        hit = np.flatnonzero(t0 < t1)
+        out = np.zeros(radius.shape, radius.dtype)
+        if hit.size:
+            t0, t1 = t0[hit], t1[hit]
+            ah, uh = np.take(a, hit, axis=1), np.take(u, hit, axis=1)
+            out[hit] = SolidBase.capsule_depths_local(self, ah + t0 * uh, (t1 - t0) * uh,
+                                                      radius[hit])
         return out
+
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        """:func:`min_sampled` on the grid's interpolant and its gradient (the box clipping
+        and the midpoint test of :meth:`capsule_depths_local` have already dropped the
+        capsules that cannot touch)."""
+        return min_sampled(self.grid.distance_slope_rows, a, u, CAPSULE_SAMPLES, CAPSULE_STEPS)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return self._bound  # type: ignore[attr-defined]

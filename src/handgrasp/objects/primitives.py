@@ -11,7 +11,8 @@ These are exact everywhere, edges and corners included: outside, the closest poi
 clamp of p onto the solid and the normal points from it to p; inside, the closest point is on
 the nearest face (ties: the first axis, x before y before z; the side wall before the caps).
 Capsule penetration is exact for the sphere (segment to centre distance) and uses the convex
-tangent steps of :mod:`.segments` for the box and the cylinder (6 queries per capsule).
+tangent steps of :mod:`.segments` for the box and the cylinder (within 0.01 mm of the exact
+minimum; the two ends and on average a fraction of a step per capsule near a grasp).
 """
 
 from __future__ import annotations
@@ -26,11 +27,13 @@ from numpy.typing import NDArray
 
 from ..util.validation import InputError, as_float_array, positive_float
 from .frame import Pose
-from .segments import min_convex, point_segment_distance
+from .segments import min_convex, origin_segment_distance
 from .shape import SolidBase
 
 Array = NDArray[np.float64]
 
+#: Guards divisions by a distance that is 0 (representable in float32 and float64).
+TINY = 1e-30
 #: Tessellation of :meth:`surface_mesh` (drawing and export only; queries are analytic).
 CYLINDER_SECTIONS = 64
 SPHERE_SUBDIVISIONS = 3
@@ -77,15 +80,41 @@ class Box(SolidBase):
     def volume_m3(self) -> float:
         return float(np.prod(self.size_m))
 
-    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops.
+    # The hot path (capsules) works on coordinate rows (3, N): about 3x faster than (N, 3).
     def _sdf_local(self, p: Array) -> Array:
-        q = p.reshape(-1, 3)
-        ex, ey, ez = self.half
-        qx, qy, qz = np.abs(q[:, 0]) - ex, np.abs(q[:, 1]) - ey, np.abs(q[:, 2]) - ez
+        return self._sdf_rows(p.reshape(-1, 3).T).reshape(p.shape[:-1])
+
+    def _half_rows(self, dtype: np.dtype) -> Array:
+        return (0.5 * self.size_m).astype(dtype)[:, None]
+
+    def _sdf_rows(self, p: Array) -> Array:
+        # per coordinate: as fast on the strided rows of (N, 3) points as on contiguous ones
+        ex, ey, ez = (0.5 * self.size_m).tolist()
+        qx, qy, qz = np.abs(p[0]) - ex, np.abs(p[1]) - ey, np.abs(p[2]) - ez
         ox, oy, oz = np.maximum(qx, 0.0), np.maximum(qy, 0.0), np.maximum(qz, 0.0)
-        d = np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
+        return np.sqrt(ox * ox + oy * oy + oz * oz) + np.minimum(
             np.maximum(qx, np.maximum(qy, qz)), 0.0)
-        return d.reshape(p.shape[:-1])
+
+    def _sdf_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
+        """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
+        dotted with u) at points p (3, N), in their dtype.
+
+        Outside, the offset from the closest point ``g = p - clip(p, -e, e)`` gives both:
+        ``d = |g|``, slope ``g · u / |g|``. The points inside (``g = 0``; few along a grasp's
+        capsules) take ``d = max_k (|p_k| - e_k)`` and the slope of that face, apart."""
+        e = self._half_rows(p.dtype)
+        g = p - np.minimum(np.maximum(p, -e), e)
+        d = np.sqrt((g * g).sum(0))
+        s = (g * u).sum(0) / np.maximum(d, TINY)
+        inside = np.flatnonzero(d == 0.0)
+        if inside.size:
+            pi, ui = p.take(inside, axis=1), u.take(inside, axis=1)
+            qx, qy, qz = np.abs(pi) - e
+            d[inside] = np.maximum(qx, np.maximum(qy, qz))
+            # the nearest face (first axis on ties); u along its outward direction sign(p_k)
+            vx, vy, vz = np.copysign(ui, pi * ui)
+            s[inside] = np.where((qx >= qy) & (qx >= qz), vx, np.where(qy >= qz, vy, vz))
+        return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         q = p.reshape(-1, 3)
@@ -113,8 +142,8 @@ class Box(SolidBase):
         on_face = np.where(face, _sign(p) * e, p)
         return np.where(inside, on_face, np.clip(p, -e, e))
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_normal_local, a, b)
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        return min_convex(self._sdf_slope_rows, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(np.linalg.norm(self.half))
@@ -166,14 +195,42 @@ class Cylinder(SolidBase):
         rho, radial = self._radial(p)
         return rho - self.radius_m, np.abs(p[..., 2]) - 0.5 * self.height_m, radial
 
-    # The hot path (capsules) works on 1-d coordinate arrays: about 3x faster than (N, 3) ops.
+    # The hot path (capsules) works on coordinate rows (3, N): about 3x faster than (N, 3)
+    # (and sqrt(x² + y²), not hypot: NumPy's hypot is 5-10x slower than the three ops).
     def _sdf_local(self, p: Array) -> Array:
-        q = p.reshape(-1, 3)
-        qr = np.hypot(q[:, 0], q[:, 1]) - self.radius_m
-        qz = np.abs(q[:, 2]) - 0.5 * self.height_m
-        d = np.hypot(np.maximum(qr, 0.0), np.maximum(qz, 0.0)) + np.minimum(
-            np.maximum(qr, qz), 0.0)
-        return d.reshape(p.shape[:-1])
+        return self._sdf_rows(p.reshape(-1, 3).T).reshape(p.shape[:-1])
+
+    def _sdf_rows(self, p: Array) -> Array:
+        x, y = p[0], p[1]  # per coordinate: fast on the strided rows of (N, 3) points too
+        qr = np.sqrt(x * x + y * y) - self.radius_m
+        qz = np.abs(p[2]) - 0.5 * self.height_m
+        rp, zp = np.maximum(qr, 0.0), np.maximum(qz, 0.0)
+        return np.sqrt(rp * rp + zp * zp) + np.minimum(np.maximum(qr, qz), 0.0)
+
+    def _sdf_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
+        """Signed distance and its slope along u (the normal of :meth:`_sdf_normal_local`
+        dotted with u; on the axis the radial part is 0, a subgradient of the distance from
+        the axis) at points p (3, N), in their dtype.
+
+        Outside, in the (radial, axial) half-plane the offset from the closest point
+        ``(max(rho - r, 0), z - clip(z, -h/2, h/2))`` gives both; the points inside (few along
+        a grasp's capsules) take ``max(rho - r, |z| - h/2)`` and that part's slope, apart."""
+        R, h = self.radius_m, 0.5 * self.height_m
+        xy, z = p[:2], p[2]
+        rho = np.sqrt((xy * xy).sum(0))
+        gr = np.maximum(rho - R, 0.0)
+        gz = z - np.minimum(np.maximum(z, -h), h)
+        d = np.sqrt(gr * gr + gz * gz)
+        s_radial = (xy * u[:2]).sum(0) / np.maximum(rho, TINY)
+        s = (gr * s_radial + gz * u[2]) / np.maximum(d, TINY)
+        inside = np.flatnonzero(d == 0.0)
+        if inside.size:
+            zi, uz = z.take(inside), u[2].take(inside)
+            qr, qz = rho.take(inside) - R, np.abs(zi) - h
+            d[inside] = np.maximum(qr, qz)
+            # the nearer of the side wall (it wins ties) and the cap
+            s[inside] = np.where(qr >= qz, s_radial.take(inside), np.copysign(uz, zi * uz))
+        return d, s
 
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         q = p.reshape(-1, 3)
@@ -210,8 +267,8 @@ class Cylinder(SolidBase):
         inside_c = np.where((qr >= qz)[..., None], wall, cap)
         return np.where(inside, inside_c, outside_c)
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
-        return min_convex(self._sdf_normal_local, a, b)
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
+        return min_convex(self._sdf_slope_rows, a, u, radius)
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), float(math.hypot(self.radius_m, 0.5 * self.height_m))
@@ -258,15 +315,19 @@ class Sphere(SolidBase):
     def _sdf_local(self, p: Array) -> Array:
         return np.sqrt(np.sum(p * p, axis=-1)) - self.radius_m
 
+    def _sdf_rows(self, p: Array) -> Array:
+        x, y, z = p[0], p[1], p[2]
+        return np.sqrt(x * x + y * y + z * z) - self.radius_m
+
     def _sdf_normal_local(self, p: Array) -> tuple[Array, Array]:
         return self._sdf_local(p), _unit_or(p, np.array([0.0, 0.0, 1.0]))
 
     def _closest_local(self, p: Array) -> Array:
         return self.radius_m * self._sdf_normal_local(p)[1]
 
-    def _min_sdf_on_segments_local(self, a: Array, b: Array, radius: Array) -> Array:
+    def _min_sdf_segments(self, a: Array, u: Array, radius: Array) -> Array:
         """Exact: the segment's distance to the centre minus the radius."""
-        return point_segment_distance(np.zeros(3), a, b) - self.radius_m
+        return origin_segment_distance(a, u) - self.radius_m
 
     def _bounding_local(self) -> tuple[Array, float]:
         return np.zeros(3), self.radius_m

@@ -118,6 +118,8 @@ class SDFGrid:
         nx, ny, nz = values.shape
         s0, s1 = ny * nz, nz
         object.__setattr__(self, "_flat", values.reshape(-1).astype(float))  # queries in float64
+        object.__setattr__(self, "_flat32", values.reshape(-1))  # and in float32 (the search)
+        object.__setattr__(self, "_origin", self.origin.tolist())  # keeps float32 rows float32
         object.__setattr__(self, "_strides", (s0, s1, 1))
         object.__setattr__(self, "_top", (nx - 1, ny - 1, nz - 1))
         # corner (i, j, k) of a cell, i, j, k in {0, 1}, is entry 4 i + 2 j + k
@@ -156,26 +158,60 @@ class SDFGrid:
             d[outside], g[outside] = self._outside(q[outside])
         return d.reshape(p.shape[:-1]), g.reshape(p.shape)
 
+    def distance_rows(self, p: Array) -> Array:
+        """:meth:`distance` at points given as coordinate rows (3, N) (the capsule search's
+        layout)."""
+        d, _, outside = self._trilinear(p[0], p[1], p[2], False)
+        if outside.any():
+            k = np.flatnonzero(outside)
+            d[k] = self._outside_rows(p.take(k, axis=1))[0]
+        return d
+
+    def distance_slope_rows(self, p: Array, u: Array) -> tuple[Array, Array]:
+        """Interpolated signed distance and the slope along u of the interpolant (the
+        gradient of :meth:`distance_gradient` dotted with u), at points and directions given
+        as coordinate rows (3, N)."""
+        d, (gx, gy, gz), outside = self._trilinear(p[0], p[1], p[2], True)
+        s = (gx * u[0] + gy * u[1] + gz * u[2]) * (1.0 / self.spacing)
+        if outside.any():
+            k = np.flatnonzero(outside)
+            d[k], n = self._outside_rows(p.take(k, axis=1))
+            s[k] = (n * u.take(k, axis=1)).sum(0)
+        return d, s
+
     def _interpolate(self, q: Array, normal: bool,
                      unit: bool = True) -> tuple[Array, Array, NDArray[np.bool_]]:
         """Trilinear value (N,), its gradient (N, 3) (normalised if ``unit``; empty unless
         ``normal``), and whether each point (N, 3) lies outside the box (then the value is the
-        nearest box point's).
+        nearest box point's)."""
+        d, g, outside = self._trilinear(q[:, 0], q[:, 1], q[:, 2], normal)
+        if not normal:
+            return d, np.empty((0, 3)), outside
+        grad = np.stack(g, axis=-1)
+        return d, (_unit(grad) if unit else grad * (1.0 / self.spacing)), outside
+
+    def _trilinear(self, x: Array, y: Array, z: Array,
+                   gradient: bool) -> tuple[Array, tuple[Array, ...], NDArray[np.bool_]]:
+        """Trilinear value (N,) at points given by coordinate rows, the gradient's rows in
+        grid units (times the spacing; empty unless ``gradient``), and whether each point lies
+        outside the box (then the value is the nearest box point's).
 
         Written per axis on 1-d arrays with the 8 corners as rows: about 0.12 us a point for
-        the value and 0.15 us with the normal (the gather of the corners dominates)."""
+        the value and 0.15 us with the gradient (the gather of the corners dominates). Rows
+        in float32 are answered in float32, from the grid's float32 values (the search's)."""
         inv = 1.0 / self.spacing
-        outside = np.zeros(len(q), dtype=bool)
-        index = np.zeros(len(q), dtype=np.intp)
+        outside = np.zeros(len(x), dtype=bool)
+        index = np.zeros(len(x), dtype=np.intp)
         frac = []
-        for k in range(3):
-            x = (q[:, k] - self.origin[k]) * inv
-            xc = np.clip(x, 0.0, self._top[k])
-            outside |= x != xc
-            i = np.minimum(xc.astype(np.intp), self._top[k] - 1)
-            frac.append(xc - i)
-            index += i * self._strides[k]
-        v = self._flat[index + self._offsets]  # (8, N)
+        for k, c in enumerate((x, y, z)):
+            g = (c - self._origin[k]) * inv
+            gc = np.clip(g, 0.0, self._top[k])
+            outside |= g != gc
+            cell = np.minimum(np.floor(gc), self._top[k] - 1)
+            frac.append(gc - cell)
+            index += cell.astype(np.intp) * self._strides[k]
+        flat = self._flat32 if x.dtype == np.float32 else self._flat
+        v = flat[index + self._offsets]  # (8, N)
         fx, fy, fz = frac
         gz = 1.0 - fz
         a00, a01 = v[0] * gz + v[1] * fz, v[2] * gz + v[3] * fz
@@ -183,15 +219,24 @@ class SDFGrid:
         gy = 1.0 - fy
         b0, b1 = a00 * gy + a01 * fy, a10 * gy + a11 * fy
         d = b0 + fx * (b1 - b0)
-        if not normal:
-            return d, np.empty((0, 3)), outside
+        if not gradient:
+            return d, (), outside
         gx = 1.0 - fx
-        grad = np.empty((len(q), 3))
-        grad[:, 0] = b1 - b0
-        grad[:, 1] = gx * (a01 - a00) + fx * (a11 - a10)
-        grad[:, 2] = (gx * gy * (v[1] - v[0]) + gx * fy * (v[3] - v[2])
-                      + fx * gy * (v[5] - v[4]) + fx * fy * (v[7] - v[6]))
-        return d, (_unit(grad) if unit else grad * inv), outside
+        return d, (b1 - b0, gx * (a01 - a00) + fx * (a11 - a10),
+                   gx * gy * (v[1] - v[0]) + gx * fy * (v[3] - v[2])
+                   + fx * gy * (v[5] - v[4]) + fx * fy * (v[7] - v[6])), outside
+
+    def _outside_rows(self, p: Array) -> tuple[Array, Array]:
+        """:meth:`_outside` on coordinate rows (3, K), in their dtype."""
+        lo = self.origin.astype(p.dtype)[:, None]
+        q = np.minimum(np.maximum(p, lo), self.upper.astype(p.dtype)[:, None])
+        d, g, _ = self._trilinear(q[0], q[1], q[2], True)
+        g = np.stack(g)
+        size = np.sqrt((g * g).sum(0))
+        n = np.where(size > 0, g / np.where(size > 0, size, 1.0), _UP.astype(p.dtype))
+        off = p - (q - d * n)
+        dist = np.sqrt((off * off).sum(0))
+        return dist, off / np.where(dist > 0, dist, 1.0)
 
     def _outside(self, p: Array) -> tuple[Array, Array]:
         """Distance and normal from the closest point found at the box's nearest point."""
@@ -200,6 +245,9 @@ class SDFGrid:
         off = p - (q - d[:, None] * n)
         dist = np.sqrt(np.sum(off * off, axis=-1))
         return dist, off / np.where(dist > 0, dist, 1.0)[..., None]
+
+
+_UP = np.array([[0.0], [0.0], [1.0]])
 
 
 def _unit(g: Array) -> Array:
