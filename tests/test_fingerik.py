@@ -211,6 +211,13 @@ def test_proposals_match_solve(tiny: FingerIK, targets: np.ndarray) -> None:
     assert q_all.shape == (len(targets), 5, k, 4) and err.shape == (len(targets), 5, k)
     best = np.take_along_axis(q_all, np.argmin(err, -1)[..., None, None], 2)[:, :, 0]
     assert_close(tiny.solve_root(targets), best, atol=0.0)
+    # float32 answers: the networks' own values, without the float64 copy
+    q32, err32 = tiny.proposals_root(targets, np.float32)
+    assert q32.dtype == err32.dtype == np.float32
+    assert np.array_equal(q32.astype(float), q_all)
+    assert np.array_equal(err32.astype(float), err)
+    with pytest.raises(ValueError, match="dtype"):
+        tiny.proposals_root(targets, np.int64)
 
 
 def test_unused_slots_and_chunks(hand: Hand, tiny: FingerIK) -> None:

@@ -45,10 +45,10 @@ class ReferenceIK:
     def __init__(self, q):
         self.q = np.asarray(q, float)
 
-    def proposals_root(self, targets):
+    def proposals_root(self, targets, dtype=np.float64):
         q = np.broadcast_to(self.q[:, None, :], targets.shape[:-1] + (1, 4)).copy()
         tips = HAND.fingertips_root(q[..., 0, :])
-        return q, np.linalg.norm(tips - targets, axis=-1)[..., None]
+        return q.astype(dtype), np.linalg.norm(tips - targets, axis=-1)[..., None].astype(dtype)
 
 
 def _capsule_clearance_to_sphere(a, b, radius, centre, R, samples=400):

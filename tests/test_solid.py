@@ -31,10 +31,10 @@ class FixedIK:
     def __init__(self, q_k):
         self.q_k = np.asarray(q_k, float)
 
-    def proposals_root(self, targets):
+    def proposals_root(self, targets, dtype=np.float64):
         q = np.broadcast_to(self.q_k, targets.shape[:-2] + self.q_k.shape).copy()
         tips = HAND.fingertips_root(np.swapaxes(q, -2, -3)).swapaxes(-2, -3)
-        return q, np.linalg.norm(tips - targets[..., None, :], axis=-1)
+        return q.astype(dtype), np.linalg.norm(tips - targets[..., None, :], axis=-1).astype(dtype)
 
     def solve_root(self, targets):
         q, err = self.proposals_root(targets)
@@ -77,7 +77,8 @@ def test_pad_targets_and_terms_of_e():
     assert_close(ev.pad_targets, pads, atol=1e-15)
     d = ev.details(pb.reference_pose)  # the paper's bone-on-face posture: pads inside
     tips = HAND.fingertips_world(pb.reference_pose, pb.reference_q)
-    assert_close(d.contact_errors, np.linalg.norm(tips - pads, axis=-1), atol=1e-12)
+    # the proposals' errors come in float32, as the networks give them: within 1 nm
+    assert_close(d.contact_errors, np.linalg.norm(tips - pads, axis=-1), atol=1e-9)
     assert d.depth_by_part[[PART_NAMES.index(f"{f}_3") for f in HAND.finger_names]].min() > 5e-3
     total = (d.contact_errors.sum() + 3.0 * (d.depth_by_part[1:].sum()
                                              + _palm_sum(ev, pb.reference_pose))
@@ -105,7 +106,8 @@ def test_collision_aware_expert_choice():
     ik = FixedIK(np.stack([q_deep, q_clear], axis=1))
     ev = SolidGraspEvaluator.for_scenario(HAND, ik, sc)
     d = ev.details(sc.reference_pose)
-    assert_close(d.q, q_clear, atol=0)
+    # exactly the clear proposal, as the search holds it (float32, the networks' dtype)
+    assert_close(d.q, q_clear.astype(np.float32), atol=0)
     assert d.total < deep.total
 
 

@@ -207,8 +207,9 @@ def _chunked(n: int, run: Callable[[int, int], None]) -> None:
         run(s, min(s + CHUNK, n))
 
 
-def stack_proposals(stack: ExpertStack, targets: Array) -> tuple[Array, Array]:
-    """:func:`proposals_root` for a packed stack."""
+def stack_proposals(stack: ExpertStack, targets: Array,
+                    dtype: type = np.float64) -> tuple[Array, Array]:
+    """:func:`proposals_root` for a packed stack, its answers in ``dtype`` (float32: no copy)."""
     n, k = targets.shape[0], stack.k
     rows = prepare(stack, targets)
     q_pad = np.empty((5 * k, 4, n), DTYPE)
@@ -221,8 +222,8 @@ def stack_proposals(stack: ExpertStack, targets: Array) -> tuple[Array, Array]:
             stack, rows[:, :, start:stop])
 
     _chunked(n, run)
-    return (q_pad.reshape(5, k, 4, n).transpose(3, 0, 1, 2).astype(float),
-            err_pad.reshape(5, k, n).transpose(2, 0, 1).astype(float))
+    return (q_pad.reshape(5, k, 4, n).transpose(3, 0, 1, 2).astype(dtype, copy=False),
+            err_pad.reshape(5, k, n).transpose(2, 0, 1).astype(dtype, copy=False))
 
 
 def stack_best(stack: ExpertStack, targets: Array) -> Array:

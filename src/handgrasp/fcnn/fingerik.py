@@ -79,12 +79,16 @@ class FingerIK:
     info: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
 
     # ----------------------------------------------------------------- inference
-    def proposals_root(self, targets_root: ArrayLike) -> tuple[Array, Array]:
+    def proposals_root(self, targets_root: ArrayLike,
+                       dtype: type = np.float64) -> tuple[Array, Array]:
         """Every expert's answer and its FK error for root-frame targets.
 
         Parameters
         ----------
         targets_root : array, shape (..., 5, 3), metres in each finger's root frame
+        dtype : np.float64 or np.float32
+            The answers' dtype. The networks run in float32; ``np.float32`` returns their
+            answers without a float64 copy (a transposed view), what the search's hot path uses.
 
         Returns
         -------
@@ -92,7 +96,9 @@ class FingerIK:
         """
         t = as_float_array(targets_root, "targets", (5, 3))
         flat = t.reshape(-1, 5, 3)
-        q, err = stack_proposals(self._stack, flat)
+        if dtype not in (np.float64, np.float32):
+            raise ValueError(f"dtype must be numpy.float64 or numpy.float32, not {dtype!r}")
+        q, err = stack_proposals(self._stack, flat, dtype)
         k = q.shape[2]
         return q.reshape(t.shape[:-2] + (5, k, 4)), err.reshape(t.shape[:-2] + (5, k))
 

@@ -86,25 +86,27 @@ class Evaluation:
     self_penetration: Array
 
 
-def proposals(ik: Any, hand: Hand, targets: Array) -> tuple[Array, Array]:
+def proposals(ik: Any, hand: Hand, targets: Array,
+              dtype: type = np.float64) -> tuple[Array, Array]:
     """Every proposal of a finger IK and its forward-kinematics error.
 
-    An IK with ``proposals_root`` (the FCNN: one proposal per expert) gives them all; any other
-    IK (``solve_root`` only) counts as a single proposal.
+    An IK with ``proposals_root(targets, dtype)`` (the FCNN: one proposal per expert) gives
+    them all; any other IK (``solve_root`` only) counts as a single proposal.
 
     Parameters
     ----------
     targets : (N, 5, 3) metres in each finger's root frame
+    dtype : np.float64 or np.float32, the answers' dtype (float32 spares the FCNN a copy)
 
     Returns
     -------
     q : (N, 5, K, 4) radians;  err : (N, 5, K) metres (``inf`` for unused expert slots)
     """
     if hasattr(ik, "proposals_root"):
-        return ik.proposals_root(targets)
+        return ik.proposals_root(targets, dtype)
     q = ik.solve_root(targets)
     err = np.linalg.norm(chain_tips(q, hand.segment_lengths) - targets, axis=-1)
-    return q[:, :, None, :], err[:, :, None]
+    return q[:, :, None, :].astype(dtype), err[:, :, None].astype(dtype)
 
 
 def idle_postures(hand: Hand) -> Array:
@@ -204,7 +206,8 @@ class SolidGraspEvaluator:
         targets = self.rows.to_roots(roots, self.pad_targets_O)
         # the capsules in float32 (SEARCH_DTYPE): about 2x faster, errors of about 1e-7 m
         roots, palm_a, palm_u = (x.astype(SEARCH_DTYPE) for x in (roots, palm_a, palm_u))
-        qk, errk = proposals(self.ik, self.hand, targets)  # (n, 5, K, 4), (n, 5, K)
+        # float32 answers, as the networks give them: (n, 5, K, 4), (n, 5, K)
+        qk, errk = proposals(self.ik, self.hand, targets, SEARCH_DTYPE)
         qk = np.ascontiguousarray(qk.transpose(1, 2, 3, 0))  # (5, K, 4, n): no copy (FCNN)
         errk = np.ascontiguousarray(errk.transpose(1, 2, 0))  # (5, K, n)
         q = np.empty((4, 5, n))  # (joint, finger, pose)
