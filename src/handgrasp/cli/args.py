@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TypeVar
 
+from ..scenarios import SCENARIOS
 from ..util.validation import (
     InputError,
     nonnegative_float,
@@ -104,7 +105,8 @@ def add_scenario_args(p: argparse.ArgumentParser) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--contacts", type=Path, metavar="FILE",
                      help='JSON: {"contacts": {"thumb": [x, y, z], ...}} in metres (SPEC §7)')
-    src.add_argument("--scenario", metavar="NAME", help="built-in scenario (paper-block)")
+    src.add_argument("--scenario", metavar="NAME",
+                     help="built-in scenario: " + ", ".join(SCENARIOS))
 
 
 def comma_list(check: Callable[[str], T]) -> Callable[[str], tuple[T, ...]]:
