@@ -1,4 +1,4 @@
-"""The README's Python example runs as written."""
+"""The README's Python examples run as written."""
 
 from __future__ import annotations
 
@@ -16,3 +16,12 @@ def test_readme_python_example_runs():
     res = namespace["res"]
     assert res.final_pose.shape == (3, 6) and res.final_q.shape == (3, 5, 4)
     assert (res.final_error_m < 0.05).all()
+
+
+def test_readme_object_example_runs():
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    objects = [b for b in blocks if "handgrasp.objects" in b]
+    assert objects, "the README has an objects example"
+    namespace: dict = {}
+    exec(compile(objects[0], "README.md", "exec"), namespace)  # noqa: S102
+    assert namespace["obj"].signed_distance(namespace["p"]).shape == (4,)
