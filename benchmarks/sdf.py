@@ -29,7 +29,8 @@ import trimesh
 from common import machine, median_seconds, print_table, write_json
 
 from handgrasp.objects import Box, Cylinder, MeshObject, Sphere, asset_path
-from handgrasp.objects.sdf_grid import GridSettings, build_grid
+from handgrasp.objects.sdf_build import build_grid
+from handgrasp.objects.sdf_grid import GridSettings
 
 
 def bumpy_ball(faces: int = 10_000, radius: float = 0.05) -> trimesh.Trimesh:

@@ -10,7 +10,8 @@ from .assets import asset_path
 from .frame import Pose
 from .mesh import MeshObject, read_mesh
 from .primitives import Box, Cylinder, Sphere
-from .sdf_grid import GridSettings, default_cache_dir
+from .sdf_build import default_cache_dir
+from .sdf_grid import GridSettings
 from .shape import Shape
 from .spec import load_object, read_object_file
 

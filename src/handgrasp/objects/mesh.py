@@ -21,7 +21,8 @@ from numpy.typing import NDArray
 
 from ..util.validation import InputError, positive_float
 from .frame import Pose
-from .sdf_grid import GridSettings, SDFGrid, cache_key, load_or_build
+from .sdf_build import cache_key, load_or_build
+from .sdf_grid import GridSettings, SDFGrid
 from .segments import min_sampled
 from .shape import SolidBase
 from .triangles import sample_triangles
