@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import hashlib
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +32,7 @@ import trimesh
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from ..util.files import atomic_path
+from ..util.files import atomic_path, read_cached_arrays
 from ..util.validation import InputError
 from .sdf_grid import Array, GridSettings, SDFGrid
 from .triangles import FACE, TriangleSet, closest_offsets, signed_distances
@@ -297,17 +296,14 @@ def load_or_build(mesh: trimesh.Trimesh, key: str, settings: GridSettings,
 
 def _read_cache(path: Path, key: str) -> SDFGrid | None:
     """The cached grid, or None when missing or unsound (then it is rebuilt)."""
-    if not path.is_file():
+    data = read_cached_arrays(path, key, ("origin", "spacing", "values"))
+    if data is None:
         return None
-    try:
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
-            if str(data["key"]) != key:
-                return None
-            origin = np.asarray(data["origin"], dtype=float)
-            spacing = float(data["spacing"])
-            values = np.asarray(data["values"], dtype=np.float32)
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+    origin = np.asarray(data["origin"], dtype=float)
+    values = np.asarray(data["values"], dtype=np.float32)
+    if data["spacing"].shape != ():
         return None
+    spacing = float(data["spacing"])
     if (origin.shape != (3,) or values.ndim != 3 or min(values.shape) < 2
             or not (np.all(np.isfinite(origin)) and np.isfinite(spacing) and spacing > 0)
             or not np.all(np.isfinite(values))):

@@ -18,7 +18,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import zipfile
 from pathlib import Path
 from typing import Any
 
@@ -26,7 +25,7 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
-from ..util.files import atomic_path
+from ..util.files import atomic_path, read_cached_arrays
 from ..util.validation import InputError, positive_float
 
 #: Environment variable naming the cache folder (default ``~/.cache/handgrasp``).
@@ -238,19 +237,13 @@ def _write_parts(path: Path, key: str, parts: Parts) -> None:
 def _read_parts(path: Path, key: str) -> Parts | None:
     """The parts stored at ``path`` for ``key``; None when the file is missing, unreadable,
     inconsistent or made for another key."""
-    if not path.is_file():
+    data = read_cached_arrays(path, key, ("vertices", "faces", "vertex_counts", "face_counts"))
+    if data is None:
         return None
-    try:
-        # Open the file here: np.load leaks its own handle when a truncated zip fails.
-        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
-            if str(data["key"]) != key:
-                return None
-            vertices = np.asarray(data["vertices"], dtype=np.float64)
-            faces = np.asarray(data["faces"], dtype=np.int64)
-            nv = np.asarray(data["vertex_counts"], dtype=np.int64)
-            nf = np.asarray(data["face_counts"], dtype=np.int64)
-    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):  # corrupt
-        return None
+    vertices = np.asarray(data["vertices"], dtype=np.float64)
+    faces = np.asarray(data["faces"], dtype=np.int64)
+    nv = np.asarray(data["vertex_counts"], dtype=np.int64)
+    nf = np.asarray(data["face_counts"], dtype=np.int64)
     ok = (
         vertices.ndim == 2 and vertices.shape[1] == 3 and faces.ndim == 2
         and faces.shape[1] == 3 and nv.ndim == 1 and nv.shape == nf.shape and len(nv) > 0

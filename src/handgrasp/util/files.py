@@ -5,10 +5,13 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from .validation import InputError
 
@@ -75,3 +78,22 @@ def read_json(path: str | os.PathLike, what: str = "file") -> Any:
         return json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{what} {path} is not valid JSON: {exc}") from None
+
+
+def read_cached_arrays(path: str | os.PathLike, key: str,
+                       names: tuple[str, ...]) -> dict[str, np.ndarray] | None:
+    """The arrays ``names`` of a cache file (``.npz``) written for ``key``.
+
+    None when the file is missing, unreadable, truncated, lacks a name, or was written for
+    another key: the caller then rebuilds (a cache is never trusted blindly)."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        # Open the file here: np.load leaks its own handle when a truncated zip fails.
+        with open(path, "rb") as fh, np.load(fh, allow_pickle=False) as data:
+            if str(data["key"]) != key:
+                return None
+            return {name: np.array(data[name]) for name in names}
+    except (OSError, EOFError, KeyError, ValueError, zipfile.BadZipFile):
+        return None
