@@ -48,8 +48,9 @@ def hold(sc, pose, q, **kw):
 
 #: paper-block-solid's reference keeps the paper's contacts with three of the thumb's joints at
 #: their limits, and its squeeze turns the block out of the hand (README, Known limits): an
-#: expected failure until the scenario is re-designed (strict: passing flags it for removal).
-PENDING = pytest.mark.xfail(strict=True, reason="paper-block-solid's reference is re-designed")
+#: expected failure, a known limit (strict: a reference that passes flags this for removal).
+PENDING = pytest.mark.xfail(strict=True, reason="paper-block-solid's reference has three thumb "
+                            "joints at their limits and does not hold (README, Known limits)")
 
 
 @pytest.mark.parametrize("name", [n if n != "paper-block-solid" else

@@ -274,6 +274,7 @@ def test_mesh_inputs_refused(tmp_path):
         assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], (needle, r.stderr)
+        assert not (tmp_path / "r.json").exists()
 
 
 @pytest.fixture(scope="module")

@@ -15,4 +15,4 @@ from .hand import FINGER_NAMES, Hand
 from .util.validation import InputError
 
 __all__ = ["FINGER_NAMES", "FingerIK", "Hand", "InputError"]
-__version__ = "0.1.0"
+__version__ = "0.2.0"
