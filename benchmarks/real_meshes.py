@@ -8,7 +8,8 @@ package). Per mesh, at the scale its URDF gives (or the one the units check name
 2. *Proposals*: ``handgrasp contacts`` (thumb, index, middle; 1 set; BATCHES batches and
    HOLD_TESTS reference hold tests, lighter than the defaults).
 3. *Answers*: ``handgrasp solve`` on the proposal, then ``handgrasp verify``: does it hold?
-4. *Clouds* (the first CLOUD_MESHES accepted): a single view from a virtual depth camera on
+4. *Clouds* (the first CLOUD_MESHES accepted, each right after its own mesh, so that a time
+   budget leaves both kinds of run): a single view from a virtual depth camera on
    +x (ray casting, a 90 x 90 pixel grid over the object's box), noise σ = 0, 1, 2 mm along
    the rays; plan on the cloud (contacts, solve), verify on the true mesh
    (``verify --true-object``).
@@ -48,8 +49,9 @@ ROOT_MESHES = {"duck.obj": 0.05, "teddy2_VHACD_CHs.obj": 0.1, "bunny.obj": 1.0,
                "cube.obj": 0.05, "soccerball.obj": 0.1, "sphere_smooth.obj": 0.05,
                "textured_sphere_smooth.obj": 0.05, "duck_vhacd.obj": 0.05,
                "stone.obj": 1.0, "objects/mug.obj": 1.0, "plane.obj": 1.0,
-               "cloth_z_up.obj": 1.0}
-RANDOM_MESHES = 24
+               "cloth_z_up.obj": 1.0, "lego/lego.obj": 0.1, "domino/domino.obj": 1.0,
+               "jenga/jenga.obj": 1.0, "torus/torus_textured.obj": 1.0}
+RANDOM_MESHES = 30
 BUDGET = [0.0]  # the run's budget, for the JSON
 
 
@@ -170,17 +172,14 @@ def main_(argv: list[str] | None = None) -> int:
                 row["skipped"] = "time budget spent"
             rows.append(row)
             print(f"{name}: {row}", file=sys.stderr, flush=True)
+            clouded = len({c["mesh"] for c in clouds})
+            if (row["status"] != "refused" and not over and not args.intake_only
+                    and not args.no_clouds and clouded < CLOUD_MESHES):
+                work = Path(tmp) / f"c{k}"
+                work.mkdir()
+                clouds += cloud_runs(name, path, row["scale"], work, rng)
+                print(f"clouds {name}: {clouds[-3:]}", file=sys.stderr, flush=True)
             save(rows, clouds, start)  # partial results survive an interrupted run
-        accepted = [r for r in rows if r["status"] != "refused"]
-        for k, r in enumerate(accepted[:CLOUD_MESHES]):
-            if args.no_clouds or time.perf_counter() - start > args.budget:
-                break
-            path = next(p for n, p, _ in meshes if n == r["mesh"])
-            work = Path(tmp) / f"c{k}"
-            work.mkdir()
-            clouds += cloud_runs(r["mesh"], path, r["scale"], work, rng)
-            print(f"clouds {r['mesh']}: {clouds[-3:]}", file=sys.stderr, flush=True)
-            save(rows, clouds, start)
     summary = save(rows, clouds, start)
     print_table(["mesh", "status", "scale", "proposals", "holds", "why / repairs"],
                 [[r["mesh"], r["status"], r["scale"], r.get("proposals", "-"),

@@ -197,3 +197,66 @@ def test_a_convex_object_is_one_part_without_coacd(tmp_path, coacd_calls):
     dented.vertices[top] *= 0.97
     assert decompose.convex_within(dented, 0.02) is not None
     assert decompose.convex_within(dented, 0.001) is None
+
+
+def fine_l() -> trimesh.Trimesh:
+    """The L subdivided to 5,120 faces (more than decompose.SIMPLIFY_FACES), still closed."""
+    v, f = np.asarray(l_prism().vertices), np.asarray(l_prism().faces)
+    for _ in range(4):
+        v, f = trimesh.remesh.subdivide(v, f)
+    return trimesh.Trimesh(v, f, process=True)
+
+
+def test_a_fine_closed_mesh_is_decomposed_from_a_simplified_copy(tmp_path, monkeypatch):
+    seen = []
+    run = decompose._run_coacd
+
+    def spy(vertices, faces, settings):
+        seen.append((len(faces), dict(settings)))
+        return run(vertices, faces, settings)
+
+    monkeypatch.setattr(decompose, "_run_coacd", spy)
+    mesh = fine_l()
+    assert mesh.is_watertight and len(mesh.faces) > decompose.SIMPLIFY_FACES
+    parts = convex_parts(mesh, cache_dir=tmp_path)
+    ((faces, settings),) = seen
+    assert faces <= decompose.SIMPLIFY_FACES, "CoACD got the simplified copy"
+    assert settings["preprocess_mode"] == "off" and settings["mcts_iterations"] == 60
+    # the parts of the copy still cover the true L and stay in its box (as the coarse L's)
+    points = inside_l(np.random.default_rng(1), 2000)
+    depth = np.full(len(points), np.inf)
+    for part in parts:
+        eq = ConvexHull(part.vertices).equations
+        depth = np.minimum(depth, (points @ eq[:, :3].T + eq[:, 3]).max(axis=1))
+    assert depth.max() <= 5e-4, depth.max()
+    lo, hi = mesh.bounds
+    assert all((p.bounds[0] >= lo - 5e-4).all() and (p.bounds[1] <= hi + 5e-4).all()
+               for p in parts)
+    assert abs(sum(p.volume for p in parts) - mesh.volume) <= 0.01 * mesh.volume
+
+
+def test_an_open_mesh_is_neither_simplified_nor_left_unpreprocessed(tmp_path, coacd_calls,
+                                                                     monkeypatch):
+    seen = []
+    monkeypatch.setattr(decompose, "_run_coacd",
+                        lambda v, f, s: seen.append((len(f), s["preprocess_mode"]))
+                        or [(np.asarray(l_prism().vertices), np.asarray(l_prism().faces))])
+    mesh = fine_l()
+    mesh.update_faces(np.arange(len(mesh.faces)) != 0)  # one hole: open
+    assert not mesh.is_watertight
+    convex_parts(mesh, cache_dir=tmp_path)
+    assert seen == [(len(mesh.faces), "auto")]
+
+
+def test_simplified_keeps_a_closed_ball_closed_and_close():
+    ball = trimesh.creation.icosphere(subdivisions=4, radius=0.03)
+    v, f = decompose.simplified(np.asarray(ball.vertices), np.asarray(ball.faces), 500)
+    small = trimesh.Trimesh(v, f, process=False)
+    assert len(f) == 500 and small.is_watertight and small.is_winding_consistent
+    assert len(np.unique(f)) == len(v), "no unused vertices"
+    gap = np.abs(np.linalg.norm(v, axis=1) - 0.03)
+    assert gap.max() <= 3e-4, gap.max()  # vertices near the sphere
+    assert abs(small.volume / ball.volume - 1) < 0.02
+    # qslim stops at a closed tetrahedron
+    v, f = decompose.simplified(np.asarray(ball.vertices), np.asarray(ball.faces), 1)
+    assert len(f) == 4 and trimesh.Trimesh(v, f, process=False).is_watertight

@@ -9,7 +9,8 @@ vertices and faces and of every CoACD setting, so a mesh is decomposed once per 
 
 A mesh that is already convex within the threshold (every point of its convex hull within
 ``threshold`` times its box's diagonal of its surface, on the hull's vertices and 2,000 samples)
-is one part, its hull, and CoACD does not run (CoACD split a 5 cm cube into 12 parts). While
+is one part, its hull, and CoACD does not run (CoACD split a 5 cm cube into 12 parts). A closed
+mesh of more than :data:`SIMPLIFY_FACES` faces is decomposed from a simplified copy. While
 CoACD runs, a progress bar on stderr shows the time spent (CoACD reports no progress of its
 own; the bar is off when stderr is not a terminal).
 
@@ -41,25 +42,25 @@ CACHE_ENV = "HANDGRASP_CACHE_DIR"
 SHIPPED_SUFFIX = ".convex.npz"
 #: CoACD's concavity threshold (its default): lower gives more, finer parts.
 DEFAULT_THRESHOLD = 0.05
-#: Every other CoACD setting, fixed (CoACD 1.0.14's defaults, the preprocessing resolution
-#: included, which older versions set to 30).
-COACD_SETTINGS: dict[str, object] = {
-    "max_convex_hull": -1,
-    "preprocess_mode": "auto",
-    "preprocess_resolution": 50,
-    "resolution": 2000,
-    "mcts_nodes": 20,
-    "mcts_iterations": 150,
-    "mcts_max_depth": 3,
-    "pca": False,
-    "merge": True,
-    "decimate": False,
-    "max_ch_vertex": 256,
-    "extrude": False,
-    "extrude_margin": 0.01,
-    "apx_mode": "ch",
-    "seed": 0,
+#: Every other CoACD setting of a shipped decomposition (``write_shipped_parts``; CoACD 1.0.14's
+#: defaults, the preprocessing resolution included, which older versions set to 30). A shipped
+#: file is checked against these, so the mug's shipped parts stay what they were.
+SHIPPED_SETTINGS: dict[str, object] = {
+    "max_convex_hull": -1, "preprocess_mode": "auto", "preprocess_resolution": 50,
+    "resolution": 2000, "mcts_nodes": 20, "mcts_iterations": 150, "mcts_max_depth": 3,
+    "pca": False, "merge": True, "decimate": False, "max_ch_vertex": 256, "extrude": False,
+    "extrude_margin": 0.01, "apx_mode": "ch", "seed": 0,
 }
+#: At intake: the same concavity threshold (the bound every part meets), a lighter search (60
+#: MCTS iterations, the low end of CoACD's range: on a 2,000-face bumpy ball the same 26 parts
+#: in 0.6 of the time), no manifold preprocessing of a closed mesh (CoACD's "auto" remeshed
+#: closed random_urdfs meshes at resolution 50: 8-10 times slower, more parts).
+COACD_SETTINGS: dict[str, object] = {**SHIPPED_SETTINGS, "mcts_iterations": 60}
+#: A closed mesh with more faces is decomposed on a copy simplified to this many faces
+#: (quadric edge collapse, libigl's qslim): the parts are only MuJoCo's collision geometry;
+#: a 10,400-face bumpy ball took 48 s of CPU in full, 18 s from 2,000 faces (the copy within
+#: 0.16 mm of it). benchmarks/meshes_as_they_come.py measures the parts against the mesh.
+SIMPLIFY_FACES = 2000
 _FORMAT = 1  # version of the cache file layout, part of the key
 
 
@@ -86,16 +87,30 @@ def convex_parts(
     list of trimesh.Trimesh
         Closed convex parts in the mesh's frame and units.
     """
+    _, faces = _mesh_arrays(mesh)
+    closed = bool(mesh.is_watertight and mesh.is_winding_consistent)
+    settings = _settings(threshold, COACD_SETTINGS, closed)
+    simplify = closed and len(faces) > SIMPLIFY_FACES
+    return _cached_parts(mesh, settings, simplify, cache_dir)
+
+
+def _cached_parts(mesh: trimesh.Trimesh, settings: dict[str, object], simplify: bool,
+                  cache_dir: str | os.PathLike | None) -> list[trimesh.Trimesh]:
+    """The parts from the cache, else the hull of a convex mesh, else CoACD's (on the mesh
+    simplified to :data:`SIMPLIFY_FACES` faces when ``simplify``), then cached."""
     vertices, faces = _mesh_arrays(mesh)
-    settings = _settings(threshold)
-    key = mesh_key(vertices, faces, settings)
+    key = mesh_key(vertices, faces,
+                   {**settings, "simplified_to": SIMPLIFY_FACES} if simplify else settings)
     folder = cache_folder(cache_dir) / "convex"
     path = folder / f"{key}.npz"
     parts = _read_parts(path, key)
     if parts is None:
-        hull = convex_within(mesh, threshold)
-        parts = ([(np.asarray(hull.vertices), np.asarray(hull.faces))] if hull is not None
-                 else _run_coacd(vertices, faces, settings))
+        hull = convex_within(mesh, float(settings["threshold"]))  # type: ignore[arg-type]
+        if hull is not None:
+            parts = [(np.asarray(hull.vertices), np.asarray(hull.faces))]
+        else:
+            given = simplified(vertices, faces, SIMPLIFY_FACES) if simplify else (vertices, faces)
+            parts = _run_coacd(*given, settings)
         try:
             folder.mkdir(parents=True, exist_ok=True)
             _write_parts(path, key, parts)
@@ -104,6 +119,33 @@ def convex_parts(
             raise InputError(f"cannot write the cache folder {folder} (set {CACHE_ENV}): "
                              f"{exc}") from None
     return [_part_mesh(v, f) for v, f in parts]
+
+
+def simplified(vertices: NDArray[np.float64], faces: NDArray[np.int64],
+               target: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """A closed manifold mesh simplified to about ``target`` faces by quadric edge collapse
+    (libigl's qslim); the mesh itself when the result is degenerate (under 4 faces).
+
+    Parameters
+    ----------
+    vertices : array, shape (V, 3)
+    faces : int array, shape (F, 3)
+        Closed, consistently wound (qslim needs a manifold mesh).
+    target : int
+
+    Returns
+    -------
+    vertices (U, 3) and faces (G, 3)
+    """
+    import igl
+
+    u, g, _, _ = igl.qslim(np.asfortranarray(vertices, dtype=np.float64),
+                           np.asfortranarray(faces, dtype=np.int32), int(target))
+    u, g = np.asarray(u, dtype=np.float64), np.asarray(g, dtype=np.int64)
+    if len(g) < 4 or len(u) < 4 or not np.all(np.isfinite(u)):
+        return vertices, faces
+    used, remap = np.unique(g, return_inverse=True)  # qslim may leave vertices unused
+    return u[used], remap.reshape(g.shape)
 
 
 def convex_parts_of_file(
@@ -124,7 +166,8 @@ def convex_parts_of_file(
     shipped_path = shipped_parts_path(path)
     if shipped_path.is_file():
         vertices, faces = _mesh_arrays(load_mesh(path))
-        shipped = _read_parts(shipped_path, mesh_key(vertices, faces, _settings(threshold)))
+        shipped = _read_parts(shipped_path, mesh_key(vertices, faces, _settings(
+            threshold, SHIPPED_SETTINGS, closed=False)))
         if shipped is not None:
             parts = [_part_mesh(v, f) for v, f in shipped]
             for part in parts:
@@ -145,8 +188,9 @@ def write_shipped_parts(
     path = Path(path)
     mesh = load_mesh(path)
     vertices, faces = _mesh_arrays(mesh)
-    key = mesh_key(vertices, faces, _settings(threshold))
-    parts = convex_parts(mesh, threshold=threshold, cache_dir=cache_dir)
+    settings = _settings(threshold, SHIPPED_SETTINGS, closed=False)
+    key = mesh_key(vertices, faces, settings)
+    parts = _cached_parts(mesh, settings, False, cache_dir)
     out = shipped_parts_path(path)
     _write_parts(out, key, [(np.asarray(p.vertices), np.asarray(p.faces)) for p in parts])
     return out
@@ -205,8 +249,13 @@ def convex_within(mesh: trimesh.Trimesh, threshold: float,
     return hull if float(np.max(distance)) <= tolerance else None
 
 
-def _settings(threshold: float) -> dict[str, object]:
-    return {"threshold": positive_float(threshold, "threshold"), **COACD_SETTINGS}
+def _settings(threshold: float, base: dict[str, object], closed: bool) -> dict[str, object]:
+    """CoACD's settings: ``base`` with the threshold; no manifold preprocessing when the mesh
+    is ``closed``."""
+    out = {"threshold": positive_float(threshold, "threshold"), **base}
+    if closed:
+        out["preprocess_mode"] = "off"
+    return out
 
 
 def _mesh_arrays(mesh: object) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
