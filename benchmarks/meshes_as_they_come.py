@@ -9,8 +9,10 @@ union gives, what a point cloud becomes, and what the first intake costs.
    that the old loader put outside.
 3. *Clouds*: the ball sampled (4,000 points; full, and the half a camera on +x sees) at noise
    0, 1, 2 mm: the reconstructed surface's distance to the ball.
-4. *Intake*: the first intake (read, repair, grid, convex parts) of the 10,240-face ball and its
-   cached intake; the profile's top functions.
+4. *Intake*: the first intake (read, repair, grid, convex parts) of a 10,400-face bumpy ball
+   (median of --runs, fresh caches) and its cached intake; the profile's top functions; the
+   convex parts against the ball; with --before, CoACD as it ran before (full mesh, shipped
+   settings).
 
 Run from the repository root: ``python benchmarks/meshes_as_they_come.py [--parts
 holes,pieces,clouds,intake]``; writes benchmarks/results/meshes_as_they_come.json (a part not run
@@ -42,8 +44,8 @@ from handgrasp.physics.scene import CONVEX_THRESHOLD
 
 
 def bumpy_ball() -> trimesh.Trimesh:
-    """A 4 cm ball with 15 % bumps, about 10,000 faces (a 72 x 72 UV sphere)."""
-    mesh = trimesh.creation.uv_sphere(radius=0.04, count=[72, 72])
+    """A 4 cm ball with 15 % bumps, 10,400 faces (a 51 x 51 UV sphere)."""
+    mesh = trimesh.creation.uv_sphere(radius=0.04, count=[51, 51])
     d = mesh.vertices / np.linalg.norm(mesh.vertices, axis=1)[:, None]
     bump = 1 + 0.15 * np.sin(5 * d[:, 0]) * np.sin(4 * d[:, 1])
     return trimesh.Trimesh(mesh.vertices * bump[:, None], mesh.faces, process=False)
@@ -118,29 +120,65 @@ def clouds(rng) -> list[dict]:
     return rows
 
 
-def intake(tmp: Path) -> dict:
+def parts_error(parts: list[trimesh.Trimesh], truth: trimesh.Trimesh) -> dict:
+    """How the convex parts differ from the true mesh, mm: how far their surfaces stick out
+    of it (max), and how far its surface lies outside every part (max, p99)."""
+    out = np.concatenate([trimesh.sample.sample_surface(p, 400, seed=0)[0] for p in parts])
+    stick_out = np.maximum(-trimesh.proximity.signed_distance(truth, out), 0.0)
+    points, _ = trimesh.sample.sample_surface(truth, 5000, seed=0)
+    beyond = np.full(len(points), np.inf)
+    for part in parts:
+        depth = trimesh.proximity.signed_distance(part, points)  # > 0 inside the part
+        beyond = np.minimum(beyond, np.maximum(-depth, 0.0))
+    return {"parts": len(parts), "stick_out_max_mm": float(stick_out.max() * 1e3),
+            "uncovered_max_mm": float(beyond.max() * 1e3),
+            "uncovered_p99_mm": float(np.percentile(beyond, 99) * 1e3)}
+
+
+def intake(tmp: Path, runs: int = 3, before: bool = False) -> dict:
+    """First intakes (fresh caches, ``runs`` of them; the first profiled) and cached ones of a
+    10,400-face bumpy ball; the parts against the ball; with ``before``, CoACD as 0.2-0.3
+    ran it (the full mesh, the shipped settings), CPU seconds."""
     mesh = bumpy_ball()
     mesh.export(tmp / "bumpy.stl")
-    cache = tmp / "cache"
+    truth = trimesh.Trimesh(mesh.vertices, mesh.faces)  # seams merged: closed
 
-    def first() -> None:
+    def first(cache: Path) -> list:
         MeshObject.from_file(tmp / "bumpy.stl", cache_dir=cache)
-        convex_parts_of_file(tmp / "bumpy.stl", threshold=CONVEX_THRESHOLD, cache_dir=cache)
+        return convex_parts_of_file(tmp / "bumpy.stl", threshold=CONVEX_THRESHOLD,
+                                    cache_dir=cache)
 
     profile = cProfile.Profile()
-    t0 = time.perf_counter()
-    profile.runcall(first)
-    first_s = time.perf_counter() - t0
+    wall, cpu = [], []
+    for k in range(runs):
+        t0, c0 = time.perf_counter(), time.process_time()
+        parts = profile.runcall(first, tmp / f"cache{k}") if k == 0 else first(tmp / f"cache{k}")
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
     cached = []
     for _ in range(3):
         t0 = time.perf_counter()
-        first()
+        first(tmp / "cache0")
         cached.append(time.perf_counter() - t0)
     stats = pstats.Stats(profile)
     top = sorted(((v[3], f"{Path(k[0]).name}:{k[2]}") for k, v in stats.stats.items()),
-                 reverse=True)[:12]
-    return {"faces": len(mesh.faces), "first_s": first_s, "cached_median_s": sorted(cached)[1],
-            "profile_cumulative_s": [[name, round(t, 2)] for t, name in top]}
+                 reverse=True)[:14]
+    out = {"faces": len(mesh.faces), "first_s": wall, "first_median_s": float(np.median(wall)),
+           "first_cpu_s": cpu, "cached_median_s": float(np.median(cached)),
+           "parts_vs_mesh": parts_error(parts, truth),
+           "profile_cumulative_s": [[name, round(t, 2)] for t, name in top]}
+    if before:
+        import coacd
+
+        from handgrasp.physics.decompose import SHIPPED_SETTINGS
+        coacd.set_log_level("error")
+        c0 = time.process_time()
+        old = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices),
+                                         np.asarray(mesh.faces, dtype=np.int32)),
+                              threshold=CONVEX_THRESHOLD, **SHIPPED_SETTINGS)
+        out["before_coacd_cpu_s"] = time.process_time() - c0
+        out["before_parts_vs_mesh"] = parts_error([trimesh.Trimesh(v, f) for v, f in old], truth)
+    return out
 
 
 PARTS = ("holes", "pieces", "clouds", "intake")
@@ -150,14 +188,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--parts", default=",".join(PARTS),
                         help="which parts to run (the others keep their last figures)")
-    parts = parser.parse_args(argv).parts.split(",")
+    parser.add_argument("--runs", type=int, default=3, help="first intakes (default 3)")
+    parser.add_argument("--before", action="store_true",
+                        help="also time CoACD as before (the full mesh, the shipped settings)")
+    args = parser.parse_args(argv)
+    parts = args.parts.split(",")
     rng = np.random.default_rng(0)
     saved = RESULTS / "meshes_as_they_come.json"
     out = json.loads(saved.read_text()) if saved.is_file() else {}
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         run = {"holes": lambda: holes(tmp, rng), "pieces": lambda: pieces(tmp, rng),
-               "clouds": lambda: clouds(rng), "intake": lambda: intake(tmp)}
+               "clouds": lambda: clouds(rng), "intake": lambda: intake(tmp, args.runs, args.before)}
         for part in parts:
             out[part] = run[part]()
             out.setdefault("machines", {})[part] = machine()

@@ -8,15 +8,16 @@ package). Per mesh, at the scale its URDF gives (or the one the units check name
 2. *Proposals*: ``handgrasp contacts`` (thumb, index, middle; 1 set; BATCHES batches and
    HOLD_TESTS reference hold tests, lighter than the defaults).
 3. *Answers*: ``handgrasp solve`` on the proposal, then ``handgrasp verify``: does it hold?
-4. *Clouds* (the first CLOUD_MESHES accepted, each right after its own mesh, so that a time
-   budget leaves both kinds of run): a single view from a virtual depth camera on
-   +x (ray casting, a 90 x 90 pixel grid over the object's box), noise σ = 0, 1, 2 mm along
-   the rays; plan on the cloud (contacts, solve), verify on the true mesh
+4. *Clouds* (the first CLOUD_MESHES accepted; every one at σ = 1 mm first, then 0 and 2 mm,
+   so that a time budget spent early leaves the target's figure): a single view from a
+   virtual depth camera on +x (ray casting, a 90 x 90 pixel grid over the object's box),
+   noise σ = 0, 1, 2 mm along the rays; plan on the cloud (contacts, solve), verify on the true mesh
    (``verify --true-object``).
 
-Run from the repository root: ``python benchmarks/real_meshes.py [--budget SECONDS]``; it
-stops starting new meshes when the budget is spent and says so. Writes
-benchmarks/results/real_meshes.json.
+Run from the repository root: ``python benchmarks/real_meshes.py [--budget SECONDS] [--part
+meshes|clouds]``; it stops starting new runs when the budget is spent and says so. Writes
+benchmarks/results/real_meshes.json (or real_meshes_<part>.json: the two parts can run at
+once, one process each).
 """
 
 from __future__ import annotations
@@ -67,8 +68,11 @@ def battery() -> list[tuple[str, Path, float]]:
         scale = re.search(r'scale="([0-9.eE+-]+)', urdf)
         out.append((f"random_urdfs/{k:03d}", folder / f"{k:03d}.obj",
                     float(scale.group(1)) if scale else 1.0))
-    # the small random objects first: they fit a time budget best
-    return out + [(name, root / name, scale) for name, scale in ROOT_MESHES.items()]
+    named = [(name, root / name, scale) for name, scale in ROOT_MESHES.items()]
+    # a named mesh, then a random one, while both last: a time budget spent early still
+    # leaves both kinds planned
+    mixed = [m for pair in zip(named, out, strict=False) for m in pair]
+    return mixed + named[len(out):] + out[len(named):]
 
 
 def intake(path: Path, scale: float) -> dict:
@@ -138,49 +142,57 @@ def depth_view(mesh: trimesh.Trimesh, noise_m: float, rng: np.random.Generator,
     return points + noise_m * rng.standard_normal(len(points))[:, None] * directions[ray]
 
 
-def cloud_runs(name: str, path: Path, scale: float, work: Path, rng) -> list[dict]:
-    """Single-view clouds of a mesh at each noise: plan on the cloud, hold on the mesh."""
+def cloud_run(name: str, path: Path, scale: float, noise_mm: float, work: Path,
+              rng: np.random.Generator) -> dict:
+    """A single-view cloud of a mesh at one noise: plan on the cloud, hold on the mesh."""
     repaired, _ = read_repaired(path, scale)
     true_object = work / "true.json"
     true_object.write_text(json.dumps({"shape": "mesh", "path": str(path), "scale": scale}))
-    rows = []
-    for noise in NOISES_MM:
-        cloud = work / f"cloud_{noise:g}mm.npy"
-        np.save(cloud, depth_view(repaired.mesh, noise * 1e-3, rng))
-        run = plan_and_hold(cloud, 1.0, work / f"plan_{noise:g}mm", true_object)
-        rows.append({"mesh": name, "noise_mm": noise, **run})
-    return rows
+    cloud = work / f"cloud_{noise_mm:g}mm.npy"
+    np.save(cloud, depth_view(repaired.mesh, noise_mm * 1e-3, rng))
+    run = plan_and_hold(cloud, 1.0, work / "plan", true_object)
+    return {"mesh": name, "noise_mm": noise_mm, **run}
 
 
 def main_(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--budget", type=float, default=2400.0, help="seconds (default 2400)")
-    parser.add_argument("--no-clouds", action="store_true")
+    parser.add_argument("--part", choices=("all", "meshes", "clouds"), default="all",
+                        help="meshes: intake and plans of every mesh; clouds: the cloud runs "
+                             "(σ = 1 mm on every cloud mesh first); the two can run at once "
+                             "and write results/real_meshes_<part>.json")
     parser.add_argument("--intake-only", action="store_true", help="only read and repair")
     args = parser.parse_args(argv)
     BUDGET[0] = args.budget
     start = time.perf_counter()
     meshes, rows, clouds = battery(), [], []
     rng = np.random.default_rng(0)
+    name = "real_meshes" if args.part == "all" else f"real_meshes_{args.part}"
+    plan = args.part != "clouds" and not args.intake_only
     with tempfile.TemporaryDirectory() as tmp:
-        for k, (name, path, scale) in enumerate(meshes):
-            row = {"mesh": name, **intake(path, scale)}
+        for k, (mesh, path, scale) in enumerate(meshes):
+            row = {"mesh": mesh, **intake(path, scale)}
             over = time.perf_counter() - start > args.budget
-            if row["status"] != "refused" and not over and not args.intake_only:
+            if row["status"] != "refused" and plan and not over:
                 row.update(plan_and_hold(path, row["scale"], Path(tmp) / f"m{k}"))
-            elif over:
+            elif plan and over:
                 row["skipped"] = "time budget spent"
             rows.append(row)
-            print(f"{name}: {row}", file=sys.stderr, flush=True)
-            clouded = len({c["mesh"] for c in clouds})
-            if (row["status"] != "refused" and not over and not args.intake_only
-                    and not args.no_clouds and clouded < CLOUD_MESHES):
-                work = Path(tmp) / f"c{k}"
-                work.mkdir()
-                clouds += cloud_runs(name, path, row["scale"], work, rng)
-                print(f"clouds {name}: {clouds[-3:]}", file=sys.stderr, flush=True)
-            save(rows, clouds, start)  # partial results survive an interrupted run
-    summary = save(rows, clouds, start)
+            print(f"{mesh}: {row}", file=sys.stderr, flush=True)
+            save(name, rows, clouds, start)  # partial results survive an interrupted run
+        if args.part != "meshes" and not args.intake_only:
+            accepted = [r for r in rows if r["status"] != "refused"][:CLOUD_MESHES]
+            for noise in sorted(NOISES_MM, key=lambda x: x != 1.0):  # 1 mm first
+                for k, r in enumerate(accepted):
+                    if time.perf_counter() - start > args.budget:
+                        break
+                    path = next(p for n, p, _ in meshes if n == r["mesh"])
+                    work = Path(tmp) / f"c{k}_{noise:g}"
+                    work.mkdir()
+                    clouds.append(cloud_run(r["mesh"], path, r["scale"], noise, work, rng))
+                    print(f"cloud: {clouds[-1]}", file=sys.stderr, flush=True)
+                    save(name, rows, clouds, start)
+    summary = save(name, rows, clouds, start)
     print_table(["mesh", "status", "scale", "proposals", "holds", "why / repairs"],
                 [[r["mesh"], r["status"], r["scale"], r.get("proposals", "-"),
                   r.get("holds", "-"), (r.get("why") or "; ".join(r.get("repairs", [])))[:70]]
@@ -189,10 +201,10 @@ def main_(argv: list[str] | None = None) -> int:
     return 0
 
 
-def save(rows: list[dict], clouds: list[dict], start: float) -> dict:
-    """Write the results so far; returns their summary."""
+def save(name: str, rows: list[dict], clouds: list[dict], start: float) -> dict:
+    """Write the results so far to results/<name>.json; returns their summary."""
     summary = summarise(rows, clouds)
-    write_json("real_meshes", {"machine": machine(), "summary": summary, "meshes": rows,
+    write_json(name, {"machine": machine(), "summary": summary, "meshes": rows,
                                "clouds": clouds, "seconds": time.perf_counter() - start,
                                "budget_s": BUDGET[0]})
     return summary

@@ -272,6 +272,8 @@ def test_a_cloud_file_is_an_object(tmp_path, capsys):
     (np.zeros((100, 4)), "N x 3"),
     (np.full((100, 3), np.nan), "non-finite"),
     (np.c_[np.random.default_rng(0).random((100, 3)), np.zeros((100, 3))], "zero normals"),
+    (np.c_[np.random.default_rng(0).uniform(-0.03, 0.03, (500, 2)), np.zeros(500)],
+     "lies on a plane: it encloses nothing"),
 ])
 def test_bad_clouds_are_refused(data, message, tmp_path):
     np.save(tmp_path / "bad.npy", data)
@@ -281,6 +283,24 @@ def test_bad_clouds_are_refused(data, message, tmp_path):
     (tmp_path / "bad.xyz").write_text("1 2 x\n")
     with pytest.raises(InputError, match="malformed"):
         read_object_file(tmp_path / "bad.xyz")
+
+
+def test_a_thin_cloud_is_not_flat(tmp_path):
+    """The flatness judge refuses a plane, not a thin plate: a 6 x 6 cm, 0.5 mm thick slab
+    (spread ratio about 5e-3) passes, the same slab 0.02 mm thick (about 2e-4) does not."""
+    from handgrasp.objects.cloud import FLAT_RATIO, check_cloud
+
+    rng = np.random.default_rng(3)
+    plate = np.c_[rng.uniform(-0.03, 0.03, (2000, 2)), np.zeros(2000)]
+    for thickness, refused in ((5e-4, False), (2e-5, True)):
+        points = plate + [0, 0, 1] * rng.uniform(-thickness / 2, thickness / 2, (2000, 1))
+        spread = np.linalg.svd(points - points.mean(0), compute_uv=False)
+        assert (spread[-1] / spread[0] <= FLAT_RATIO) == refused
+        if refused:
+            with pytest.raises(InputError, match="lies on a plane"):
+                check_cloud(tmp_path / "plate.npy", points, None)
+        else:
+            assert check_cloud(tmp_path / "plate.npy", points, None)[0] is points
 
 
 def test_the_repaired_mesh_is_cached_and_its_warning_repeated(tmp_path, capsys):

@@ -58,6 +58,9 @@ BAND_SPACINGS = 3.0
 SNAP_CELLS = 1e-3
 #: Fewest points a cloud needs.
 MIN_POINTS = 50
+#: A cloud whose thinnest principal spread is below this fraction of its widest lies on a plane
+#: (a flat sheet, or a view of one flat face): it encloses nothing and is refused.
+FLAT_RATIO = 1e-3
 
 
 def read_cloud(path: Path, content: bytes) -> tuple[Array, Array | None]:
@@ -82,13 +85,17 @@ def read_cloud(path: Path, content: bytes) -> tuple[Array, Array | None]:
 
 
 def check_cloud(path: Path, points: Array, normals: Array | None) -> tuple[Array, Array | None]:
-    """Refuse too few or non-finite points, and zero normals."""
+    """Refuse too few or non-finite points, points on a plane, and zero normals."""
     if len(points) < MIN_POINTS:
         raise InputError(f"point cloud {path} has {len(points)} points; at least {MIN_POINTS} "
                          "are needed")
     if not np.all(np.isfinite(points)) or (normals is not None
                                            and not np.all(np.isfinite(normals))):
         raise InputError(f"point cloud {path} has non-finite values (NaN or inf)")
+    spread = np.linalg.svd(points - points.mean(axis=0), compute_uv=False)
+    if spread[-1] <= FLAT_RATIO * spread[0]:
+        raise InputError(f"point cloud {path} lies on a plane: it encloses nothing (a flat "
+                         "sheet, or a view of one flat face)")
     if normals is not None:
         size = np.linalg.norm(normals, axis=1)
         if not np.all(size > 0):

@@ -43,8 +43,8 @@ MERGE_FRACTION = 1e-7
 #: faces below MIN_AREA_M2 (trimesh gives them no normal: twice their area is below its 1e-12).
 AREA_FRACTION = 1e-12
 MIN_AREA_M2 = 1e-12
-#: Version of the repair, part of the grid cache's key.
-REPAIR_VERSION = 2
+#: Version of the repair (and of what intake refuses), part of the cache keys.
+REPAIR_VERSION = 3
 
 
 @dataclass(frozen=True, eq=False)
