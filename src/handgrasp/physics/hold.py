@@ -112,10 +112,11 @@ def _rotation_deg(q0: NDArray, q1: NDArray) -> float:
     return float(np.rad2deg(2 * np.arccos(min(1.0, dot))))
 
 
-def _run(scene: HoldScene, steps: int, start: tuple[NDArray, NDArray],
-         ctrl: NDArray | None = None) -> Movement:
-    """Step the scene (``ctrl``: (steps, nu) controls, or hold them) and return the object's
-    largest movement from ``start`` (origin, quaternion) meanwhile."""
+def run_steps(scene: HoldScene, steps: int, start: tuple[NDArray, NDArray],
+              ctrl: NDArray | None = None) -> Movement:
+    """Step the scene (``ctrl``: (steps, 20) controls of the finger actuators, or hold them)
+    one ``mj_step`` call at a time and return the object's largest movement from ``start``
+    (origin, quaternion) meanwhile: the reference of :func:`rollout_steps`."""
     import mujoco
 
     moved, turned = 0.0, 0.0
@@ -129,6 +130,64 @@ def _run(scene: HoldScene, steps: int, start: tuple[NDArray, NDArray],
         if not np.isfinite(moved + turned):
             return Movement(float("nan"), float("nan"))
     return Movement(moved, turned)
+
+
+def largest_movement(qpos: NDArray, adr: int, start: tuple[NDArray, NDArray]) -> Movement:
+    """The object's largest movement from ``start`` over the rows of ``qpos`` (steps, nq),
+    the object's free joint at ``adr``, measured as :func:`run_steps` measures it step by
+    step (NaN values pass over, an infinite position makes the movement NaN); the largest
+    displacement and turn are computed again at their steps by the reference's formulas."""
+    if len(qpos) == 0:
+        return Movement(0.0, 0.0)
+    pos, quat = qpos[:, adr:adr + 3], qpos[:, adr + 3:adr + 7]
+    d = pos - start[0]
+    dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+    if np.isinf(dist).any():
+        return Movement(float("nan"), float("nan"))
+    moved = 0.0
+    if not np.isnan(dist).all():
+        moved = max(0.0, float(np.linalg.norm(pos[np.nanargmax(dist)] - start[0])))
+    cos = np.fmin(1.0, np.abs(quat @ np.asarray(start[1], float)))  # NaN: 1, no turn
+    return Movement(moved, max(0.0, _rotation_deg(start[1], quat[np.argmin(cos)])))
+
+
+def rollout_steps(scene: HoldScene, steps: int, start: tuple[NDArray, NDArray],
+                  ctrl: NDArray | None = None) -> Movement:
+    """:func:`run_steps` with MuJoCo's ``rollout``: the same steps (the state, the solver's
+    warm start, the controls and the applied forces carried over as the loop carries them)
+    without a Python call per step. ``rollout`` stops at a MuJoCo warning (the loop steps
+    on): the scene is then put back and stepped by :func:`run_steps`."""
+    import mujoco
+    from mujoco import rollout
+
+    if steps < 1:
+        return run_steps(scene, steps, start, ctrl)
+    m, d, St = scene.model, scene.data, mujoco.mjtState
+    full, user = St.mjSTATE_FULLPHYSICS.value, St.mjSTATE_CTRL.value | St.mjSTATE_XFRC_APPLIED.value
+    state0, inputs = np.empty(mujoco.mj_stateSize(m, full)), np.empty(mujoco.mj_stateSize(m, user))
+    mujoco.mj_getState(m, d, state0, full)
+    mujoco.mj_getState(m, d, inputs, user)
+    warm = d.qacc_warmstart.copy()
+    control = np.tile(inputs, (steps, 1))  # the controls come first among the inputs
+    if ctrl is not None:
+        control[:, scene.actuators] = np.asarray(ctrl, float).reshape(steps, -1)
+    states, _ = rollout.rollout(m, d, state0[None], control[None], control_spec=user,
+                                initial_warmstart=warm[None])
+    if any(w.number for w in d.warning):
+        mujoco.mj_setState(m, d, state0, full)
+        mujoco.mj_setState(m, d, inputs, user)
+        d.qacc_warmstart[:] = warm
+        return run_steps(scene, steps, start, ctrl)
+    qpos0 = mujoco.mj_stateSize(m, St.mjSTATE_TIME.value)
+    return largest_movement(states[0, :, qpos0:qpos0 + m.nq], scene.adr, start)
+
+
+def _run(scene: HoldScene, steps: int, start: tuple[NDArray, NDArray],
+         ctrl: NDArray | None = None) -> Movement:
+    """Step the scene (``ctrl``: (steps, 20) controls, or hold them) and return the object's
+    largest movement from ``start`` (origin, quaternion) meanwhile."""
+    run = rollout_steps if scene.rollout else run_steps
+    return run(scene, steps, start, ctrl)
 
 
 def squeeze(scene: HoldScene, hand: Hand, pose: NDArray, q: NDArray, normals_W: NDArray,
@@ -187,7 +246,8 @@ def pushes(scene: HoldScene, settings: HoldSettings, start: tuple[NDArray, NDArr
 def hold_test(hand: Hand, pose: NDArray, q: NDArray, spec: dict[str, object], shape: Shape,
               base_dir: Path, normals_W: NDArray, settings: HoldSettings | None = None,
               object_offset: NDArray | None = None, cache_dir: Path | None = None,
-              stop_early: bool = False) -> HoldReport:
+              stop_early: bool = False, reuse_model: bool = True,
+              rollout: bool = True) -> HoldReport:
     """Run the hold test of one grasp: the five steps, and the verdict.
 
     Parameters
@@ -207,9 +267,16 @@ def hold_test(hand: Hand, pose: NDArray, q: NDArray, spec: dict[str, object], sh
         vector radians, in W about the object's origin): sensing error on the object's side.
     stop_early : bool
         Stop at the first rule that fails (for screening, where only ``passed`` matters).
+    reuse_model : bool
+        Copy the object's model compiled once in this process (the default), or compile the
+        scene from its XML (:func:`.hold_scene.build_scene`); the reports are the same.
+    rollout : bool
+        Step with MuJoCo's ``rollout`` (the default) or one ``mj_step`` at a time
+        (:func:`run_steps`, the reference); the reports are the same.
     """
     settings = settings or HoldSettings()
-    scene = build_scene(hand, pose, spec, base_dir, settings, cache_dir)
+    scene = build_scene(hand, pose, spec, base_dir, settings, cache_dir, reuse_model)
+    scene.rollout = rollout
     read = model_settings(scene, settings)
     import mujoco
 

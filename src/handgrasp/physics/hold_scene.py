@@ -1,9 +1,20 @@
 """The compiled scene of the hold test (:mod:`.hold`): its settings, the MuJoCo model and data
 with the indices the steps use (set-up), the object's placement with sensing error (offset),
-and what is read back from the model: distances, contacts, and the settings as compiled."""
+and what is read back from the model: distances, contacts, and the settings as compiled.
+
+The set-up compiles one model per object, hand and settings in a process
+(:func:`hold_model`, from the XML of :func:`.scene.hold_scene` with the palm at the origin) and
+gives every hold test a copy with its palm moved to the grasp's pose and the constants that
+depend on the pose recomputed (``mj_setConst``): the same arrays as the model compiled from
+the XML at that pose (tests/test_hold_reuse.py), at a fraction of the cost (the mug's 47
+convex parts are not compiled again).
+"""
 
 from __future__ import annotations
 
+import copy
+import json
+from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -12,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..hand import Hand
+from ..util.rotations import matrix_from_euler_xyz, quaternion_wxyz_from_matrix
 from ..util.validation import nonnegative_float, positive_float
 from .hold_report import Limits, SimulatedContacts
 from .scene import ActuatorSettings, ContactSettings, hold_scene
@@ -74,6 +86,9 @@ class HoldScene:
     object_geoms: tuple[int, ...]
     actuators: NDArray[np.intp]
     """The 20 position actuators, in joint order."""
+    rollout: bool = True
+    """Step with MuJoCo's ``rollout`` (the steps in C, the object's poses read back at once),
+    or one ``mj_step`` call at a time (the reference, :func:`.hold.run_steps`)."""
 
     def object_pose(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The object's origin (3,) and orientation quaternion (4,, w x y z) now."""
@@ -81,9 +96,16 @@ class HoldScene:
         return q[self.adr:self.adr + 3].copy(), q[self.adr + 3:self.adr + 7].copy()
 
 
-def build_scene(hand: Hand, pose: NDArray, spec: dict[str, object], base_dir: Path,
-                settings: HoldSettings, cache_dir: Path | None = None) -> HoldScene:
-    """Step 1, set-up: compile the hold scene (:func:`.scene.hold_scene`)."""
+#: How many compiled hold models a process keeps (most recently used; one per object, hand
+#: and settings).
+MODEL_CACHE_SIZE = 8
+_MODELS: OrderedDict[tuple, mujoco.MjModel] = OrderedDict()
+
+
+def compile_hold_model(hand: Hand, pose: NDArray, spec: dict[str, object], base_dir: Path,
+                       settings: HoldSettings, cache_dir: Path | None = None) -> mujoco.MjModel:
+    """The hold scene (:func:`.scene.hold_scene`) compiled from its XML with the palm at
+    ``pose`` (6,)."""
     import mujoco
 
     from ..hand.mjcf import to_text
@@ -91,13 +113,81 @@ def build_scene(hand: Hand, pose: NDArray, spec: dict[str, object], base_dir: Pa
     root, files = hold_scene(hand, pose, spec, base_dir, mass_kg=settings.mass_kg,
                              contact=settings.contact, actuators=settings.actuators,
                              timestep_s=settings.timestep_s, cache_dir=cache_dir)
-    model = mujoco.MjModel.from_xml_string(to_text(root), assets=files)
+    return mujoco.MjModel.from_xml_string(to_text(root), assets=files)
+
+
+def model_key(hand: Hand, spec: dict[str, object], base_dir: Path, settings: HoldSettings,
+               cache_dir: Path | None) -> tuple:
+    """What a compiled hold model depends on (a mesh file by its path, size and time)."""
+    stamp: tuple = ()
+    if spec.get("shape") == "mesh":
+        path = Path(str(spec["path"]))
+        path = (path if path.is_absolute() else Path(base_dir) / path).resolve()
+        st = path.stat() if path.is_file() else None
+        stamp = (str(path),) + (() if st is None else (st.st_size, st.st_mtime_ns))
+    return (hand, json.dumps(spec, sort_keys=True, default=str), stamp, settings.mass_kg,
+            settings.contact, settings.actuators, settings.timestep_s,
+            None if cache_dir is None else str(cache_dir))
+
+
+def hold_model(hand: Hand, spec: dict[str, object], base_dir: Path, settings: HoldSettings,
+               cache_dir: Path | None = None) -> mujoco.MjModel:
+    """The hold scene compiled with the palm at the origin, once per process for an object,
+    hand and settings (the last :data:`MODEL_CACHE_SIZE` kept). Shared: copy it before
+    changing it."""
+    key = model_key(hand, spec, base_dir, settings, cache_dir)
+    if key in _MODELS:
+        _MODELS.move_to_end(key)
+        return _MODELS[key]
+    model = compile_hold_model(hand, np.zeros(6), spec, base_dir, settings, cache_dir)
+    _MODELS[key] = model
+    while len(_MODELS) > MODEL_CACHE_SIZE:
+        _MODELS.popitem(last=False)
+    return model
+
+
+def forget_hold_models() -> None:
+    """Drop the compiled hold models this process keeps (:func:`hold_model`)."""
+    _MODELS.clear()
+
+
+def place_hand(model: mujoco.MjModel, data: mujoco.MjData, pose: NDArray) -> None:
+    """Fix the palm of a compiled hold model at ``pose`` (6,, metres and radians) and
+    recompute the model's constants that depend on it (``mj_setConst``; ``data`` is reset).
+    The palm's quaternion is the one the XML writes, normalised as MuJoCo's compiler does."""
+    import mujoco
+
+    pose = np.asarray(pose, float)
+    palm = model.body("palm").id
+    quat = quaternion_wxyz_from_matrix(matrix_from_euler_xyz(pose[3:]))
+    mujoco.mju_normalize4(quat)
+    model.body_pos[palm] = pose[:3]
+    model.body_quat[palm] = quat
+    mujoco.mj_setConst(model, data)
+    mujoco.mj_resetData(model, data)
+
+
+def build_scene(hand: Hand, pose: NDArray, spec: dict[str, object], base_dir: Path,
+                settings: HoldSettings, cache_dir: Path | None = None,
+                reuse: bool = True) -> HoldScene:
+    """Step 1, set-up: the hold scene of a grasp at ``pose``: a copy of the object's compiled
+    model (:func:`hold_model`) with the palm placed (:func:`place_hand`), or, with ``reuse``
+    False, the scene compiled from its XML at ``pose`` (:func:`compile_hold_model`)."""
+    import mujoco
+
+    if reuse:
+        model = copy.copy(hold_model(hand, spec, base_dir, settings, cache_dir))
+        data = mujoco.MjData(model)
+        place_hand(model, data, pose)
+    else:
+        model = compile_hold_model(hand, pose, spec, base_dir, settings, cache_dir)
+        data = mujoco.MjData(model)
     names = [f"{f}_metacarpal" for f in hand.finger_names[1:]]
     names += [f"{f}_segment{k}" for f in hand.finger_names for k in (1, 2, 3)]
     body = model.body("object").id
     joints = [f"{f}_{j}" for f in hand.finger_names for j in range(1, 5)]
     return HoldScene(
-        model=model, data=mujoco.MjData(model), body=body,
+        model=model, data=data, body=body,
         adr=int(model.jnt_qposadr[model.joint("object_free").id]),
         finger_adr=np.array([model.jnt_qposadr[model.joint(n).id] for n in joints]),
         hand_geoms={model.geom(n).id: i for i, n in enumerate(names)},
