@@ -7,11 +7,8 @@ a sweep is every (method, noise level, seed) run, each a pure function of its ar
 (:func:`run_method`), computed on a joblib backend (:mod:`handgrasp.experiments.backends`).
 Outputs in ``--out DIR``, each written atomically:
 
-* ``compare.json``: ``{"config": ..., "runs": [{"method", "noise", "seed", "final_error_m",
-  "final_objective_m", "first_step_under_1cm", "evaluations", "wall_s", "pose"}, ...],
-  "summary": [...]}``; ``final_error_m`` is eq. 3's E of the answer (the sum of its contact
-  errors), ``final_objective_m`` what the search minimised (with an object, E plus the
-  weighted penetrations; :func:`~handgrasp.experiments.methods.run_method`);
+* ``compare.json``: the settings, every run and the summary per method and noise level
+  (:mod:`.compare_file`, its owner);
 * ``compare_curves.npz``: ``error_m`` (runs, steps), the noise-free objective per evaluation
   (E without an object), and ``answer_error_m`` (runs, steps), the E of the answer after each
   evaluation, with ``method``, ``noise``, ``seed`` per row (the order of ``runs``);
@@ -33,19 +30,17 @@ import numpy as np
 
 from ..hcnn import RootIK, SearchSettings
 from ..scenarios import Scenario
-from ..util.files import atomic_path, save_figure_atomic, write_json_atomic, write_text_atomic
+from ..util.files import atomic_path, save_figure_atomic, write_text_atomic
 from ..util.validation import InputError, nonnegative_float, positive_int
 from .backends import BACKENDS, run_tasks
+from .compare_file import compare_document, write_compare
 from .methods import COMPARED, METHODS, check_methods, run_method
 from .results import SOLVED_M, summarise, trailing_mean
-
-#: The per-evaluation curves of a run, kept in compare_curves.npz rather than compare.json.
-CURVES = ("error_m", "answer_error_m")
 
 
 @dataclass(frozen=True)
 class CompareSettings:
-    """One comparison (saved whole in ``compare.json``)."""
+    """One comparison (saved whole in ``compare.json``, :mod:`.compare_file`)."""
 
     methods: tuple[str, ...] = COMPARED
     noise_levels: tuple[float, ...] = (0.0, 0.05, 0.1, 0.2)
@@ -164,18 +159,8 @@ def write_outputs(
     """compare.json, compare_curves.npz, compare.md and compare.png in ``out``."""
     rows = summary(runs)
     out.mkdir(parents=True, exist_ok=True)
-    doc = {
-        "config": {
-            **config.to_json(),
-            "scenario": scenario.name,
-            "contacts_m": scenario.contacts_json(),
-            "bounds": scenario.bounds.to_json(),
-            "ik": ik,
-        },
-        "runs": [{k: v for k, v in r.items() if k not in CURVES} for r in runs],
-        "summary": rows,
-    }
-    write_json_atomic(out / "compare.json", doc)
+    write_compare(out / "compare.json", compare_document(config.to_json(), scenario, ik, runs,
+                                                         rows))
     with atomic_path(out / "compare_curves.npz", suffix=".npz") as tmp:
         np.savez_compressed(
             tmp,

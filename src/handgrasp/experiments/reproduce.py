@@ -11,7 +11,7 @@ import numpy as np
 from ..hand import Hand
 from ..hcnn import GraspEvaluator, RootIK, SearchSettings, TrialResults, run_trials
 from ..scenarios import Scenario
-from ..util.files import save_figure_atomic, write_json_atomic, write_text_atomic
+from ..util.files import save_figure_atomic, write_text_atomic
 from ..util.validation import InputError, nonnegative_float, positive_int
 from .results import (
     SOLVED_M,
@@ -22,13 +22,15 @@ from .results import (
     trailing_mean,
     trial_result,
 )
+from .summary_file import summary_document, with_figure_trial, write_summary
 
 NOISE_COLOURS = {0.2: "tab:red", 0.1: "tab:orange", 0.05: "tab:green", 0.0: "tab:blue"}
 
 
 @dataclass(frozen=True)
 class ReproduceSettings:
-    """Settings of ``handgrasp reproduce`` (saved whole in ``summary.json``)."""
+    """Settings of ``handgrasp reproduce`` (saved whole in ``summary.json``,
+    :mod:`.summary_file`)."""
 
     noise_levels: tuple[float, ...] = (0.2, 0.1, 0.05, 0.0)
     """σ_n of the reward noise (paper §5)."""
@@ -90,16 +92,7 @@ def run_experiment(
         levels.append(
             {"noise": noise, **summarise(res.final_error_m, first_step_settled(answer_E), wall)}
         )
-    summary = {
-        "scenario": scenario.name,
-        "contacts_m": scenario.contacts_json(),
-        "bounds": scenario.bounds.to_json(),
-        "hand": hand.to_dict(),
-        "noise_levels": levels,
-        "config": config.to_json(),
-        "total_wall_s": float(sum(lv["wall_s"] for lv in levels)),
-    }
-    return runs, summary
+    return runs, summary_document(scenario, hand, levels, config.to_json())
 
 
 #: Fig. 7 smooths each trial's curve with a trailing mean over this many steps before taking
@@ -203,5 +196,5 @@ def write_outputs(
     b = median_trial(res)
     save_figure_atomic(figure8(hand, scenario, res, b, config.figure_noise), out / "fig8.png")
     write_text_atomic(out / "fig8.html", figure8_html(hand, ik, scenario, res, b))
-    summary = {**summary, "fig8_trial": {"noise": config.figure_noise, "seed": int(res.seeds[b])}}
-    write_json_atomic(out / "summary.json", summary)
+    write_summary(out / "summary.json", with_figure_trial(summary, config.figure_noise,
+                                                          int(res.seeds[b])))

@@ -100,6 +100,13 @@ def trial_result(hand: Hand, scenario: Scenario, results: TrialResults, b: int,
                            extra=extra)
 
 
+def scenario_fields(scenario: Scenario) -> dict[str, object]:
+    """What an experiment's document says of its scenario: ``scenario`` (its name),
+    ``contacts_m`` and ``bounds``."""
+    return {"scenario": scenario.name, "contacts_m": scenario.contacts_json(),
+            "bounds": scenario.bounds.to_json()}
+
+
 def summarise(final_error_m: NDArray, first_under: NDArray, wall_s: float) -> dict:
     """Median and quartiles of the final error over seeds, share within 1 cm, the median of
     ``first_under`` (the step after which the answer stays under 1 cm,

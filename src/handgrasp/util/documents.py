@@ -13,7 +13,7 @@ intrinsic x-y-z Euler angles of docs/formats.md §"Frames and poses", in degrees
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,19 @@ def check_format(doc: Mapping[str, object], kind: str, where: object) -> None:
     if tag != format_tag(kind):
         raise InputError(f"{where}: unknown format {tag!r}; this handgrasp reads "
                          f"{format_tag(kind)!r} (or files without 'format', from 0.2)")
+
+
+def checked_document(doc: object, kind: str, where: object,
+                     required: Sequence[str]) -> dict[str, object]:
+    """``doc`` as a document of ``kind`` (:func:`check_format`) with the keys ``required``,
+    else a one-line :class:`InputError` naming the first one missing."""
+    if not isinstance(doc, Mapping):
+        raise InputError(f"{where}: the top level must be a JSON object")
+    check_format(doc, kind, where)
+    missing = [k for k in required if k not in doc]
+    if missing:
+        raise InputError(f"{where} is not a {kind} file: {missing[0]!r} is missing")
+    return dict(doc)
 
 
 def pose_units_json(position_m: NDArray[np.float64],

@@ -32,8 +32,9 @@ from ...util.files import read_json, write_json_atomic
 from ...util.progress import Progress
 from ...util.validation import InputError
 from .pool import Pool, open_pool
-from .records import RecordLog, base_record, folder_lock, package_version
-from .settings import FORMAT, BatchObject, BatchSettings, grasp_key
+from .records import RecordLog, base_record, folder_lock
+from .run_file import invocation_ended, invocation_started, read_run, run_document, write_run
+from .settings import BatchObject, BatchSettings, grasp_key
 from .summary import summarise, write_summary
 from .tasks import (
     PROPOSE_GROWTH,
@@ -112,16 +113,13 @@ def _check_folder(out: Path, settings: BatchSettings, force: bool) -> dict[str, 
     problem = None
     if run_file.exists():
         try:
-            run = read_json(run_file, "batch settings")
-            old = BatchSettings.from_json(run["settings"])
-            if run.get("format") != FORMAT:
-                problem = f"records of format {run.get('format')!r}"
-            elif old != settings:
-                problem = f"a batch with other settings ({', '.join(settings.differences(old))})"
-            else:
+            run, old = read_run(run_file)
+        except InputError as exc:
+            problem = f"a run.json this version cannot read ({exc})"
+        else:
+            if old == settings:
                 return run
-        except (InputError, KeyError, TypeError, ValueError):
-            problem = "a run.json this version cannot read"
+            problem = f"a batch with other settings ({', '.join(settings.differences(old))})"
     elif (out / GRASPS_FILE).exists() or (out / PROPOSALS_DIR).exists():
         problem = "batch records without their run.json"
     if problem is None:
@@ -290,16 +288,13 @@ def run_batch(settings: BatchSettings, out: str | Path, *, backend: str = "local
     t0 = time.perf_counter()
     try:
         with folder_lock(out):
-            run = _check_folder(out, settings, force) or {
-                "format": FORMAT, "settings": settings.to_json(), "invocations": []}
+            run = _check_folder(out, settings, force) or run_document(settings)
             log = RecordLog(out / GRASPS_FILE)
             expected, done = _resumed(log, settings)
             with open_pool(backend, workers, scheduler, client) as pool:
-                invocation = {"started": time.strftime("%Y-%m-%dT%H:%M:%S"),
-                              "backend": backend, "workers": pool.workers,
-                              "scheduler": scheduler, "package_version": package_version()}
+                invocation = invocation_started(backend, pool.workers, scheduler)
                 run["invocations"].append(invocation)
-                write_json_atomic(out / RUN_FILE, run)
+                write_run(out / RUN_FILE, run)
                 created = False
                 with Progress(progress, len(expected) - len(done), "grasps", "grasp",
                               leave=True) as bar:
@@ -310,10 +305,9 @@ def run_batch(settings: BatchSettings, out: str | Path, *, backend: str = "local
                         log.close()
             report = _report(out, settings, len(expected), driver, log.truncated_bytes,
                              time.perf_counter() - t0)
-            invocation.update(written=driver.written, verified=driver.verified,
-                              lost=driver.lost, wall_s=report.wall_s,
-                              verified_per_s=report.verified_per_s)
-            write_json_atomic(out / RUN_FILE, run)
+            invocation.update(invocation_ended(driver.written, driver.verified, driver.lost,
+                                               report.wall_s, report.verified_per_s))
+            write_run(out / RUN_FILE, run)
             write_summary(out, report.summary, report)
             return report
     except BaseException:

@@ -1,12 +1,12 @@
 """What a batch does: its objects, its settings, the keys of its grasps and their seeds.
 
-A batch is fixed by :class:`BatchSettings` (written to ``run.json``): the object files (each
-with its name and the sha256 of its content), the fingers, ``contacts_per_object`` (K),
-``seeds`` (S), the method, the reward noise, the steps, the run's seed, the proposer's
-candidates and the hand. Its grasps are every (object, contact set k < K, seed index s < S);
-each has a key, :func:`grasp_key`, and draws only from seeds derived from the run's seed and
-that key (:func:`derived_seed`), so a grasp's numbers do not depend on where, when or in which
-order it runs.
+A batch is fixed by :class:`BatchSettings` (written to ``run.json`` by :mod:`.run_file`): the
+object files (each with its name and the sha256 of its content), the fingers,
+``contacts_per_object`` (K), ``seeds`` (S), the method, the reward noise, the steps, the run's
+seed, the proposer's candidates and the hand. Its grasps are every (object, contact set
+k < K, seed index s < S); each has a key, :func:`grasp_key`, and draws only from seeds derived
+from the run's seed and that key (:func:`derived_seed`), so a grasp's numbers do not depend on
+where, when or in which order it runs.
 """
 
 from __future__ import annotations
@@ -33,8 +33,6 @@ from ..methods import search_method
 
 #: Files a batch takes as objects: meshes and object JSON files.
 OBJECT_SUFFIXES = (*MESH_SUFFIXES, ".json")
-#: Version of the record layout (``run.json``'s ``format``).
-FORMAT = "handgrasp-batch/1"
 
 
 @dataclass(frozen=True)
