@@ -233,9 +233,10 @@ def test_rollout_steps_are_the_loops_steps_and_leave_the_same_state():
     assert rollout_steps(a, 0, start) == run_steps(b, 0, start) == Movement(0.0, 0.0)
 
 
-def test_after_a_mujoco_warning_rollout_steps_on_as_the_loop():
+def test_after_a_mujoco_warning_rollout_steps_on_as_the_loop(tmp_path, monkeypatch):
     """MuJoCo resets a diverging state with a warning; ``rollout`` would stop there, so the
     scene is stepped again by the loop (and both end where the loop ends)."""
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warnings to MUJOCO_LOG.TXT here
     sc = get_scenario("can")
     a, b = scene_pair(sc)
     start = a.object_pose()
