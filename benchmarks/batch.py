@@ -14,12 +14,19 @@ records: per grasp, its share of the batched search (``search_s``), its verifica
 of ``workers x wall`` is the pool's own cost (starting workers, handing out tasks, the tail
 where a worker waits for the last task).
 
+The hold test's reference path (issue 22: the scene compiled from XML for every test and
+one ``mj_step`` call a step, ``hold_test(reuse_model=False, rollout=False)``) runs as one more
+backend, ``local x1 reference``, in this process, in turn with the others (the proposals'
+screening and ``verify`` both take it). ``--verify-ab N`` then times ``verify`` on N of the
+batch's answers per object, the reference and the default path alternating in this process
+(median seconds a grasp, and their ratio: a figure the load does not skew as much).
+
 The scheduler's overhead: the round trip of a no-op task on each pool (median over
 ``--noop`` tasks submitted at once); the writer's: one fsynced append of a contact set's
 records.
 
     python benchmarks/batch.py [--repeats 3] [--contacts 4] [--seeds 16] [--steps 2000 1000]
-                               [--method robust] [--mug]
+                               [--method robust] [--mug] [--verify-ab 8] [--no-reference]
 
 Writes benchmarks/results/batch.json (batch_mug.json with ``--mug``).
 """
@@ -33,6 +40,7 @@ import statistics
 import tempfile
 import time
 from contextlib import contextmanager
+from functools import partial
 from pathlib import Path
 
 from common import machine, print_table, write_json
@@ -48,6 +56,51 @@ OBJECTS = {
     "sphere.json": {"shape": "sphere", "radius_m": 0.035},
 }
 BACKENDS = (("local", 1), ("local", 2), ("dask", 2))
+#: The reference hold path, as a backend of its own (this process only).
+REFERENCE = ("local", 1, "reference")
+
+
+@contextmanager
+def hold_path(reference: bool):
+    """The hold test of this process's screening and ``verify``: the reference path
+    (the scene compiled from XML, one mj_step call a step) or the default."""
+    import handgrasp.physics.verify as verify_module
+    import handgrasp.planning.screening as screening_module
+    from handgrasp.physics.hold import hold_test
+
+    if not reference:
+        yield
+        return
+    slow = partial(hold_test, reuse_model=False, rollout=False)
+    verify_module.hold_test = screening_module.hold_test = slow
+    try:
+        yield
+    finally:
+        verify_module.hold_test = screening_module.hold_test = hold_test
+
+
+def verify_ab(docs: dict[str, list[dict]], rounds: int = 2) -> dict[str, dict]:
+    """Median seconds of one ``verify`` per object, the reference and the default hold path
+    alternating on the same answers (the same reports: checked)."""
+    from handgrasp.physics.verify import verify
+
+    out = {}
+    for name, ds in docs.items():
+        times = {"reference": [], "default": []}
+        for d in ds:
+            verify(d, Path("."))  # caches warm (the mesh's grid, the compiled model)
+            reports = {}
+            for _ in range(rounds):
+                for path in ("reference", "default"):
+                    with hold_path(path == "reference"):
+                        t0 = time.perf_counter()
+                        reports[path] = verify(d, Path("."))
+                        times[path].append(time.perf_counter() - t0)
+            assert reports["reference"]["hold"] == reports["default"]["hold"], name
+        ref, new = (statistics.median(times[k]) for k in ("reference", "default"))
+        out[name] = {"grasps": len(ds), "reference_s": ref, "default_s": new,
+                     "ratio": ref / new, "same_reports": True}
+    return out
 
 
 def objects_folder(root: Path, mug: bool) -> Path:
@@ -101,10 +154,13 @@ def append_s(records: list[dict], repeats: int = 20) -> float:
     return statistics.median(times)
 
 
-def one_run(settings: BatchSettings, backend: str, workers: int, root: Path) -> dict:
-    out = root / f"out-{backend}-{workers}-{time.monotonic_ns()}"
+def one_run(settings: BatchSettings, backend: str, workers: int, root: Path,
+            reference: bool = False) -> dict:
+    out = root / f"out-{backend}-{workers}{'-reference' if reference else ''}-" \
+                 f"{time.monotonic_ns()}"
     load = os.getloadavg()[0]
-    report = run_batch(settings, out, backend=backend, workers=workers)
+    with hold_path(reference):
+        report = run_batch(settings, out, backend=backend, workers=workers)
     recs = [json.loads(line) for line in (out / "grasps.jsonl").read_text().splitlines()]
     props = [json.loads(p.read_text()) for p in (out / "proposals").iterdir()]
     per_object = settings.contacts_per_object * settings.seeds
@@ -114,7 +170,8 @@ def one_run(settings: BatchSettings, backend: str, workers: int, root: Path) -> 
     propose = sum(p["wall_s"] for p in props)
     busy = workers * report.wall_s
     return {
-        "backend": backend, "workers": workers, "wall_s": report.wall_s,
+        "backend": backend, "workers": workers, "hold_path": "reference" if reference else
+        "default", "wall_s": report.wall_s,
         "grasps": len(recs), "verified": len(verified), "held": sum(
             r["verify"]["hold"]["passed"] for r in verified),
         "verified_per_s": report.verified_per_s,
@@ -138,7 +195,12 @@ def main() -> None:
     parser.add_argument("--method", default=DEFAULT_METHOD)
     parser.add_argument("--noop", type=int, default=200)
     parser.add_argument("--mug", action="store_true", help="add the shipped mug (a mesh)")
+    parser.add_argument("--verify-ab", type=int, default=8,
+                        help="answers per object timed by verify, reference against default")
+    parser.add_argument("--no-reference", action="store_true",
+                        help="skip the reference hold path's batch runs")
     args = parser.parse_args()
+    backends = BACKENDS if args.no_reference else (BACKENDS[0], REFERENCE) + BACKENDS[1:]
 
     os.environ.setdefault("HANDGRASP_CACHE_DIR", tempfile.mkdtemp(prefix="handgrasp-cache-"))
     started = os.getloadavg()
@@ -152,28 +214,38 @@ def main() -> None:
                 contacts_per_object=args.contacts, seeds=args.seeds, method=args.method,
                 noise=0.1, steps=steps)
             for _ in range(args.repeats):  # the backends in turn: the load drifts
-                for backend, workers in BACKENDS:
-                    run = {"steps": steps, **one_run(settings, backend, workers, root)}
+                for backend, workers, *path in backends:
+                    run = {"steps": steps, **one_run(settings, backend, workers, root,
+                                                     bool(path))}
                     runs.append(run)
-                    print(f"{steps} steps, {backend} x{workers}: {run['verified_per_s']:.2f} "
+                    print(f"{steps} steps, {backend} x{workers} {run['hold_path']}: "
+                          f"{run['verified_per_s']:.2f} "
                           f"verified grasps/s ({run['verified']} in {run['wall_s']:.1f} s, "
                           f"load {run['load_average_1min_before_after'][0]:.1f})", flush=True)
-        sample = next(json.loads(line) for line in
-                      next(root.glob("out-local-1-*/grasps.jsonl")).read_text().splitlines()
-                      if '"verify"' in line)
+        verified = [json.loads(line) for line in
+                    next(root.glob("out-local-1-[0-9]*/grasps.jsonl")).read_text().splitlines()
+                    if '"verify"' in line]
+        sample = verified[0]
+        docs: dict[str, list[dict]] = {}
+        for r in verified:
+            docs.setdefault(r["object"], [])
+            if len(docs[r["object"]]) < args.verify_ab:
+                docs[r["object"]].append(r["result"])
+        ab = verify_ab(docs) if args.verify_ab else {}
     overhead = {f"{b} x{w}": noop_overhead_s(b, w, args.noop) for b, w in BACKENDS}
     write = append_s([sample] * args.seeds)
     rows, results = [], {}
     for steps in args.steps:
-        for backend, workers in BACKENDS:
+        for backend, workers, *path in backends:
             mine = [r for r in runs if r["backend"] == backend and r["workers"] == workers
-                    and r["steps"] == steps]
+                    and r["steps"] == steps and (r["hold_path"] == "reference") == bool(path)]
             med = lambda key, rs=mine: statistics.median(r[key] for r in rs)  # noqa: E731
             part = lambda key, rs=mine: statistics.median(  # noqa: E731
                 r["per_grasp_s"][key] for r in rs)
             name = f"{backend} x{workers}" + (" (LocalCluster)" if backend == "dask" else
                                               " (this process)" if workers == 1 else
-                                              " (processes)")
+                                              " (processes)") + (", reference hold" if path
+                                                                 else "")
             results[f"{steps} steps, {name}"] = {
                 "steps": steps, "verified_per_s_median": med("verified_per_s"),
                 "wall_s_median": med("wall_s"),
@@ -192,13 +264,18 @@ def main() -> None:
                          "E median mm", "search ms/grasp", "verify ms/grasp",
                          "propose ms/grasp", "pool ms/grasp", "no-op task ms", "load"], rows)
     print(f"one fsynced append of a contact set's {args.seeds} records: {write * 1e3:.2f} ms")
+    ab_table = print_table(["object", "grasps", "verify s reference", "verify s default",
+                            "ratio"], [[k, v["grasps"], v["reference_s"], v["default_s"],
+                                        v["ratio"]] for k, v in ab.items()]) if ab else ""
     path = write_json("batch_mug" if args.mug else "batch", {
         "machine": machine(), "load_average_before_after": [started, os.getloadavg()],
         "settings": {"objects": [o.name for o in objects],
                      "fingers": ["thumb", "index", "middle"], "contacts_per_object":
                      args.contacts, "seeds": args.seeds, "steps": args.steps, "noise": 0.1,
-                     "method": args.method, "repeats": args.repeats},
+                     "method": args.method, "repeats": args.repeats,
+                     "verify_ab": args.verify_ab, "reference_runs": not args.no_reference},
         "results": results, "append_s": write, "table_md": table,
+        "verify_ab": ab, "verify_ab_table_md": ab_table,
         "time": time.strftime("%Y-%m-%dT%H:%M:%S")})
     print(f"wrote {path}")
 

@@ -246,3 +246,26 @@ def test_after_a_mujoco_warning_rollout_steps_on_as_the_loop(tmp_path, monkeypat
     assert ma == mb
     assert np.array_equal(a.data.qpos, b.data.qpos) and a.data.time == b.data.time
     assert a.data.warning[mujoco.mjtWarning.mjWARN_BADQVEL].number > 0
+
+
+def test_the_planned_quality_is_one_hull_per_contact_set(monkeypatch):
+    from handgrasp.physics import verify as verify_module
+
+    rng = np.random.default_rng(8)
+    points = rng.normal(0.0, 0.03, (4, 3))
+    normals = points / np.linalg.norm(points, axis=1, keepdims=True)
+    calls = []
+    real = verify_module.contact_quality
+    monkeypatch.setattr(verify_module, "contact_quality",
+                        lambda *a, **k: calls.append(1) or real(*a, **k))
+    monkeypatch.setattr(verify_module, "_PLANNED", type(verify_module._PLANNED)())
+    first = verify_module.planned_contact_quality(points, normals, 0.6, np.zeros(3), 0.05)
+    assert first == real(points, normals, 0.6, np.zeros(3), 0.05) and first.force_closure
+    again = verify_module.planned_contact_quality(points.copy(), normals, 0.6, np.zeros(3), 0.05)
+    assert again is first and len(calls) == 1
+    for other in ((points, normals, 0.3, np.zeros(3), 0.05),
+                  (points, normals, 0.6, np.full(3, 0.01), 0.05),
+                  (points, normals, 0.6, np.zeros(3), 0.06),
+                  (points[:3], normals[:3], 0.6, np.zeros(3), 0.05)):
+        assert verify_module.planned_contact_quality(*other) == real(*other)
+    assert len(calls) == 5

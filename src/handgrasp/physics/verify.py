@@ -9,6 +9,7 @@ squeeze normals, read once. :func:`verify` returns the report document of :mod:`
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -169,11 +170,33 @@ def _quality_json(q: Quality, friction: float, scale: float, **extra: object) ->
             "friction": friction, "torque_scale_m": scale}
 
 
+#: The planned qualities a process keeps: the seeds of a batch's contact set share their
+#: planned contacts, friction and centre of mass, so their planned quality is one hull.
+PLANNED_CACHE_SIZE = 64
+_PLANNED: OrderedDict[bytes, Quality] = OrderedDict()
+
+
+def planned_contact_quality(points: NDArray, normals: NDArray, friction: float,
+                            centre: NDArray, scale: float) -> Quality:
+    """:func:`contact_quality` of planned contacts, computed once per process for the same
+    contacts (n, 3), normals (n, 3), friction, centre (3,) and scale (the last
+    :data:`PLANNED_CACHE_SIZE` kept)."""
+    arrays = [np.ascontiguousarray(a, float) for a in (points, normals, centre)]
+    key = b"|".join([str(arrays[0].shape).encode(), *(a.tobytes() for a in arrays),
+                     np.array([friction, scale], float).tobytes()])
+    if key not in _PLANNED:
+        _PLANNED[key] = contact_quality(arrays[0], arrays[1], friction, arrays[2], scale)
+        while len(_PLANNED) > PLANNED_CACHE_SIZE:
+            _PLANNED.popitem(last=False)
+    _PLANNED.move_to_end(key)
+    return _PLANNED[key]
+
+
 def planned_quality(case: HoldCase, friction: float, com: NDArray) -> dict[str, object]:
     """The planned contacts' force closure and ε, torques about the centre of mass ``com``
     (W) divided by :func:`torque_scale`."""
     scale = torque_scale(case.shape, com)
-    q = contact_quality(case.contacts, case.normals, friction, com, scale)
+    q = planned_contact_quality(case.contacts, case.normals, friction, com, scale)
     return _quality_json(q, friction, scale)
 
 
