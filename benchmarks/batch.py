@@ -15,7 +15,8 @@ of ``workers x wall`` is the pool's own cost (starting workers, handing out task
 where a worker waits for the last task).
 
 The hold test's reference path (issue 22: the scene compiled from XML for every test and
-one ``mj_step`` call a step, ``hold_test(reuse_model=False, rollout=False)``) runs as one more
+one ``mj_step`` call a step, ``hold_test(reuse_model=False, rollout=False)``, and the planned
+quality's hull for every grasp) runs as one more
 backend, ``local x1 reference``, in this process, in turn with the others (the proposals'
 screening and ``verify`` both take it). ``--verify-ab N`` then times ``verify`` on N of the
 batch's answers per object, the reference and the default path alternating in this process
@@ -62,8 +63,9 @@ REFERENCE = ("local", 1, "reference")
 
 @contextmanager
 def hold_path(reference: bool):
-    """The hold test of this process's screening and ``verify``: the reference path
-    (the scene compiled from XML, one mj_step call a step) or the default."""
+    """The hold test of this process's screening and ``verify``: the reference path (the
+    scene compiled from XML, one mj_step call a step, the planned quality's hull computed for
+    every grasp: the code before issue 22's change) or the default."""
     import handgrasp.physics.verify as verify_module
     import handgrasp.planning.screening as screening_module
     from handgrasp.physics.hold import hold_test
@@ -71,35 +73,78 @@ def hold_path(reference: bool):
     if not reference:
         yield
         return
+    cached = verify_module.planned_contact_quality
     slow = partial(hold_test, reuse_model=False, rollout=False)
     verify_module.hold_test = screening_module.hold_test = slow
+    verify_module.planned_contact_quality = verify_module.contact_quality
     try:
         yield
     finally:
         verify_module.hold_test = screening_module.hold_test = hold_test
+        verify_module.planned_contact_quality = cached
+
+
+#: The parts of a verify that ``verify_ab`` times: (module, function, label).
+PHASES = (("handgrasp.physics.verify", "case_of", "read the result"),
+          ("handgrasp.physics.hold", "build_scene", "set-up (model)"),
+          ("handgrasp.physics.hold", "measure_start", "initial measure"),
+          ("handgrasp.physics.hold", "squeeze", "squeeze"),
+          ("handgrasp.physics.hold", "pushes", "pushes"),
+          ("handgrasp.physics.verify", "qualities", "qualities (hulls)"))
+
+
+@contextmanager
+def phase_timer(totals: dict[str, float]):
+    """Add each phase's wall time (perf_counter around the call) to ``totals``."""
+    import importlib
+
+    saved = []
+    for module_name, fn, label in PHASES:
+        module = importlib.import_module(module_name)
+        real = getattr(module, fn)
+
+        def timed(*a, _real=real, _label=label, **k):
+            t0 = time.perf_counter()
+            try:
+                return _real(*a, **k)
+            finally:
+                totals[_label] = totals.get(_label, 0.0) + time.perf_counter() - t0
+        saved.append((module, fn, real))
+        setattr(module, fn, timed)
+    try:
+        yield
+    finally:
+        for module, fn, real in saved:
+            setattr(module, fn, real)
 
 
 def verify_ab(docs: dict[str, list[dict]], rounds: int = 2) -> dict[str, dict]:
     """Median seconds of one ``verify`` per object, the reference and the default hold path
-    alternating on the same answers (the same reports: checked)."""
+    alternating on the same answers (the same reports: checked), and the mean seconds of its
+    parts (:data:`PHASES`)."""
     from handgrasp.physics.verify import verify
 
     out = {}
     for name, ds in docs.items():
         times = {"reference": [], "default": []}
+        parts: dict[str, dict[str, float]] = {"reference": {}, "default": {}}
         for d in ds:
             verify(d, Path("."))  # caches warm (the mesh's grid, the compiled model)
             reports = {}
             for _ in range(rounds):
                 for path in ("reference", "default"):
-                    with hold_path(path == "reference"):
+                    with hold_path(path == "reference"), phase_timer(parts[path]):
                         t0 = time.perf_counter()
                         reports[path] = verify(d, Path("."))
                         times[path].append(time.perf_counter() - t0)
             assert reports["reference"]["hold"] == reports["default"]["hold"], name
         ref, new = (statistics.median(times[k]) for k in ("reference", "default"))
+        n = len(ds) * rounds
         out[name] = {"grasps": len(ds), "reference_s": ref, "default_s": new,
-                     "ratio": ref / new, "same_reports": True}
+                     "ratio": ref / new, "same_reports": True,
+                     "parts_mean_s": {k: {p: v / n for p, v in parts[k].items()}
+                                      for k in parts},
+                     "total_mean_s": {k: statistics.fmean(times[k]) for k in times}}
     return out
 
 
@@ -267,6 +312,14 @@ def main() -> None:
     ab_table = print_table(["object", "grasps", "verify s reference", "verify s default",
                             "ratio"], [[k, v["grasps"], v["reference_s"], v["default_s"],
                                         v["ratio"]] for k, v in ab.items()]) if ab else ""
+    if ab:
+        labels = [label for _, _, label in PHASES]
+        rows = [[k, path] + [v["parts_mean_s"][path].get(p, 0.0) * 1e3 for p in labels]
+                + [(v["total_mean_s"][path] - sum(v["parts_mean_s"][path].values())) * 1e3,
+                   v["total_mean_s"][path] * 1e3] for k, v in ab.items()
+                for path in ("reference", "default")]
+        ab_table += "\n\n" + print_table(["object", "hold path"] + [f"{p} ms" for p in labels]
+                                         + ["rest ms", "verify ms (mean)"], rows)
     path = write_json("batch_mug" if args.mug else "batch", {
         "machine": machine(), "load_average_before_after": [started, os.getloadavg()],
         "settings": {"objects": [o.name for o in objects],
