@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import json
+import threading
 from collections import OrderedDict
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -100,6 +101,7 @@ class HoldScene:
 #: and settings).
 MODEL_CACHE_SIZE = 8
 _MODELS: OrderedDict[tuple, mujoco.MjModel] = OrderedDict()
+_MODELS_LOCK = threading.Lock()
 
 
 def compile_hold_model(hand: Hand, pose: NDArray, spec: dict[str, object], base_dir: Path,
@@ -136,19 +138,23 @@ def hold_model(hand: Hand, spec: dict[str, object], base_dir: Path, settings: Ho
     hand and settings (the last :data:`MODEL_CACHE_SIZE` kept). Shared: copy it before
     changing it."""
     key = model_key(hand, spec, base_dir, settings, cache_dir)
-    if key in _MODELS:
-        _MODELS.move_to_end(key)
-        return _MODELS[key]
+    with _MODELS_LOCK:  # threads of one process (a Dask worker's) share the models
+        model = _MODELS.get(key)
+        if model is not None:
+            _MODELS.move_to_end(key)
+            return model
     model = compile_hold_model(hand, np.zeros(6), spec, base_dir, settings, cache_dir)
-    _MODELS[key] = model
-    while len(_MODELS) > MODEL_CACHE_SIZE:
-        _MODELS.popitem(last=False)
+    with _MODELS_LOCK:
+        _MODELS[key] = model
+        while len(_MODELS) > MODEL_CACHE_SIZE:
+            _MODELS.popitem(last=False)
     return model
 
 
 def forget_hold_models() -> None:
     """Drop the compiled hold models this process keeps (:func:`hold_model`)."""
-    _MODELS.clear()
+    with _MODELS_LOCK:
+        _MODELS.clear()
 
 
 def place_hand(model: mujoco.MjModel, data: mujoco.MjData, pose: NDArray) -> None:

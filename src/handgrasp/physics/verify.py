@@ -9,6 +9,7 @@ squeeze normals, read once. :func:`verify` returns the report document of :mod:`
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
@@ -174,6 +175,7 @@ def _quality_json(q: Quality, friction: float, scale: float, **extra: object) ->
 #: planned contacts, friction and centre of mass, so their planned quality is one hull.
 PLANNED_CACHE_SIZE = 64
 _PLANNED: OrderedDict[bytes, Quality] = OrderedDict()
+_PLANNED_LOCK = threading.Lock()
 
 
 def planned_contact_quality(points: NDArray, normals: NDArray, friction: float,
@@ -184,12 +186,16 @@ def planned_contact_quality(points: NDArray, normals: NDArray, friction: float,
     arrays = [np.ascontiguousarray(a, float) for a in (points, normals, centre)]
     key = b"|".join([str(arrays[0].shape).encode(), *(a.tobytes() for a in arrays),
                      np.array([friction, scale], float).tobytes()])
-    if key not in _PLANNED:
-        _PLANNED[key] = contact_quality(arrays[0], arrays[1], friction, arrays[2], scale)
+    with _PLANNED_LOCK:
+        q = _PLANNED.get(key)
+    if q is None:
+        q = contact_quality(arrays[0], arrays[1], friction, arrays[2], scale)
+    with _PLANNED_LOCK:  # threads of one process (a Dask worker's) share the cache
+        _PLANNED[key] = q
+        _PLANNED.move_to_end(key)
         while len(_PLANNED) > PLANNED_CACHE_SIZE:
             _PLANNED.popitem(last=False)
-    _PLANNED.move_to_end(key)
-    return _PLANNED[key]
+    return q
 
 
 def planned_quality(case: HoldCase, friction: float, com: NDArray) -> dict[str, object]:
