@@ -198,6 +198,39 @@ def test_the_screening_rejects_what_the_verdict_fails():
     assert screened(sc.reference_pose, q) == (False, 1)
 
 
+def test_the_screening_keeps_a_margin_below_the_verdicts_limits():
+    """A set whose object moves within the verdict's limits but beyond the screening's share
+    of them is rejected; with a margin above its movement it is accepted. The margin scales
+    the movement limits only."""
+    pytest.importorskip("mujoco")
+    from handgrasp.planning.screening import screen
+
+    sc = get_scenario("ball")
+    n5 = squeeze_normals(sc.object, HAND, sc.reference_pose, sc.reference_q, sc.normals,
+                         sc.involved)
+    rep = hold_test(HAND, sc.reference_pose, sc.reference_q, sc.object_json(), sc.object,
+                    Path("."), n5)
+    moves = [p.movement for p in rep.pushes] + [rep.squeeze.movement]
+    lim = rep.limits
+    share = max(max(m.rotation_deg for m in moves) / lim.max_rotation_deg,
+                max(m.displacement_m for m in moves) / lim.max_displacement_m)
+    assert rep.passed and 0.05 < share < 0.95  # the verdict passes it, with room above
+
+    def screened(margin):
+        s = ProposalSettings(posture_trials=0, screen_margin=margin)
+        return screen(sc.object, HAND, sc.object_json(), sc.involved, sc.reference_pose,
+                      sc.reference_q, sc.contacts, sc.normals, None, np.random.default_rng(0),
+                      s, 1)
+
+    assert screened(min(1.0, share * 1.05)) == (True, 1)
+    assert screened(share * 0.95) == (False, 1)
+    s = ProposalSettings(screen_margin=0.5).screening_hold
+    assert s.limits.max_rotation_deg == 7.5 and s.limits.max_displacement_m == 0.01
+    assert s.limits.max_penetration_m == lim.max_penetration_m
+    assert s.limits.max_self_overlap_m == lim.max_self_overlap_m
+    assert ProposalSettings(screen_margin=1.0).screening_hold == ProposalSettings().hold
+
+
 @pytest.mark.parametrize(("kwargs", "needle"), [
     ({"fingers": ("thumb", "pinky")}, "fingers"),
     ({"fingers": ("thumb", "thumb")}, "fingers"),
@@ -215,7 +248,8 @@ def test_propose_refuses_bad_input(kwargs, needle):
 
 @pytest.mark.parametrize(("kwargs", "needle"), [
     ({"batch": 0}, "batch"), ({"hold_tests": -1}, "hold_tests"),
-    ({"posture_trials": 1.5}, "posture_trials")])
+    ({"posture_trials": 1.5}, "posture_trials"), ({"screen_margin": 0.0}, "screen_margin"),
+    ({"screen_margin": 1.2}, "screen_margin"), ({"screen_margin": float("nan")}, "screen_margin")])
 def test_proposal_settings_refuse_bad_values_when_built(kwargs, needle):
     with pytest.raises(InputError, match=needle):
         ProposalSettings(**kwargs)

@@ -238,3 +238,49 @@ def test_point_only_evaluation_is_said_and_its_penetration_shown(solved):
         assert depths[name] == pytest.approx(expected, abs=2e-4), name
     deep = [name for name, d in depths.items() if d > 0.001]
     assert deep and all(f"<th>  {name}</th>" in page for name in deep)
+
+
+def _record_of(mug_result, **hold_changes):
+    """A batch record (as `batch` writes it) of the mug result and its report, with the hold
+    report's entries replaced by ``hold_changes``."""
+    out, report = mug_result
+    doc, rep = json.loads(out.read_text()), json.loads(report.read_text())
+    doc.pop("history", None)
+    rep["hold"].update(hold_changes)
+    return {"key": "mug::contacts_000::seed_000", "object": "mug", "contact_set": 0,
+            "seed_index": 0, "contacts": {}, "method": "robust", "noise": 0.1, "seed": 1,
+            "result": doc, "verify": rep, "package_version": "0.3.0", "wall_s": 1.0}
+
+
+def test_view_of_a_record_with_null_movements(mug_result, tmp_path):
+    """A hold report whose squeeze did not run (null) and whose push diverged (null
+    movement, the report's JSON for a non-finite value) is shown, not a traceback."""
+    rec = _record_of(mug_result)
+    pushes = rec["verify"]["hold"]["directions"]
+    pushes[0].update(displacement_m=None, rotation_deg=None, passed=False)
+    rec["verify"]["hold"].update(squeeze=None, passed=False,
+                                 reasons=["the simulation became non-finite"])
+    path, page = tmp_path / "record.json", tmp_path / "record.html"
+    path.write_text(json.dumps(rec))
+    assert main(["view", str(path), "--out", str(page)]) == 0
+    verify = page.read_text().split("<h2>Verify</h2>", 1)[1]
+    assert "<th>squeeze</th><td>did not run</td>" in verify
+    assert f"<th>push {pushes[0]['direction']}</th><td>not finite, not finite</td>" in verify
+    assert "the simulation became non-finite" in verify and "failed" in verify
+    d = pushes[1]  # the other pushes keep their numbers
+    assert (f"<td>{d['displacement_m'] * 1e3:.1f} mm, {d['rotation_deg']:.1f}°</td>"
+            in verify)
+
+
+def test_view_shows_the_squeeze_and_the_reasons(mug_result, tmp_path):
+    rec = _record_of(mug_result)
+    sq = rec["verify"]["hold"]["squeeze"]
+    assert sq is not None and sq["displacement_m"] is not None
+    rec["verify"]["hold"].update(passed=False, reasons=["push +x turned 16.5° > 15°"])
+    path, page = tmp_path / "record.json", tmp_path / "record.html"
+    path.write_text(json.dumps(rec))
+    assert main(["view", str(path), "--out", str(page)]) == 0
+    verify = page.read_text().split("<h2>Verify</h2>", 1)[1]
+    assert (f"<th>squeeze</th><td>{sq['displacement_m'] * 1e3:.1f} mm, "
+            f"{sq['rotation_deg']:.1f}°</td>") in verify
+    assert "push +x turned 16.5° &gt; 15°" in verify

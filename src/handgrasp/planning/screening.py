@@ -56,7 +56,7 @@ def screen(shape: Shape, hand: Hand, spec: dict[str, object], involved: NDArray[
 
     def holds(pose_k: Array, q_k: Array) -> bool:
         n5 = squeeze_normals(shape, hand, pose_k, q_k, normals, involved)
-        return hold_test(hand, pose_k, q_k, spec, shape, Path("."), n5, s.hold,
+        return hold_test(hand, pose_k, q_k, spec, shape, Path("."), n5, s.screening_hold,
                          stop_early=True).passed
 
     if not holds(pose, q):

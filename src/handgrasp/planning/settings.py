@@ -3,7 +3,7 @@ hold test that screens what it finds."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from ..physics.hold_scene import HoldSettings
 from ..util.validation import (
@@ -44,8 +44,16 @@ class ProposalSettings:
     answers); 0: its own posture only."""
     posture_spread: tuple[float, float] = (0.01, 5.0)
     """Standard deviations (metres, degrees) of those poses about the set's own."""
+    screen_margin: float = 0.8
+    """The screening judges the object's movement (squeeze and pushes) against this share of
+    the verdict's limits (0.8: 16 mm and 12° for 2 cm and 15°); the starting penetration and
+    overlap rules are the verdict's. A search answers a posture that the screening did not
+    test, and a set that holds by a hair at the postures it tested fails at some of those
+    (the pybullet batch: every failing answer failed a push by turning the object past 15°,
+    most by 0.1-1.7°; benchmarks/user_batch.py)."""
     hold: HoldSettings = field(default_factory=HoldSettings)
-    """The hold test's settings."""
+    """The hold test's settings (the verdict's limits: :attr:`screening_hold` applies the
+    margin)."""
 
     def __post_init__(self) -> None:
         for name in ("batch", "max_batches", "paths", "elites", "hold_per_batch"):
@@ -58,10 +66,20 @@ class ProposalSettings:
         lo, hi = (nonnegative_float(g, "gap_m") for g in self.gap_m)
         if lo > hi:
             raise InputError(f"gap_m must be a range (low, high), got {self.gap_m}")
+        if not 0 < finite_float(self.screen_margin, "screen_margin") <= 1:
+            raise InputError(f"screen_margin is a share in (0, 1], got {self.screen_margin!r}")
         for spread in self.posture_spread:
             nonnegative_float(spread, "posture_spread")
         if not isinstance(self.hold, HoldSettings):
             raise InputError("hold must be a HoldSettings")
+
+    @property
+    def screening_hold(self) -> HoldSettings:
+        """:attr:`hold` with the movement limits times :attr:`screen_margin`."""
+        lim = self.hold.limits
+        return replace(self.hold, limits=replace(
+            lim, max_displacement_m=lim.max_displacement_m * self.screen_margin,
+            max_rotation_deg=lim.max_rotation_deg * self.screen_margin))
 
     @property
     def friction(self) -> float:

@@ -164,22 +164,41 @@ def numbers_table(doc: dict[str, object], report: dict[str, object] | None,
                    "penetration into the block, measured for this view (red beyond 1 mm):</p>"
                    + ("<table>" + "".join(deep) + "</table>" if deep else "<p>none</p>"))
     if report:
-        hold = report["hold"]
-        r = [_row("hold test", "passed" if hold["passed"] else "failed")]
-        for d in hold["directions"]:
-            r.append(_row(f"push {d.get('direction', '')}",
-                          f"{d['displacement_m'] * 1e3:.1f} mm, {d['rotation_deg']:.1f}°"))
-        q = report.get("quality", {})
-        if q:
-            r.append(_row("force closure", "yes" if q["force_closure"] else "no"))
-            r.append(_row("ε (Q1)", f"{q['epsilon']:.4f}"))
-            if q.get("contacts") == 2 and not q["force_closure"]:
-                r.append(_row("why", TWO_CONTACTS))
-        if "robustness" in report:
-            rb = report["robustness"]
-            r.append(_row("robustness", f"{rb['passed_share']:.0%} of {rb['trials']}"))
-        out.append("<h2>Verify</h2><table>" + "".join(r) + "</table>")
+        out.append(verify_table(report))
     return "".join(out)
+
+
+def movement_text(m: dict[str, object] | None, absent: str) -> str:
+    """A movement of the hold report (``displacement_m``, ``rotation_deg``) as text; ``absent``
+    when there is none (a phase that did not run), "not finite" for a null value (the
+    simulation diverged: the report keeps JSON null)."""
+    if m is None:
+        return absent
+    d, r = m.get("displacement_m"), m.get("rotation_deg")
+    return (f"{'not finite' if d is None else f'{d * 1e3:.1f} mm'}, "
+            f"{'not finite' if r is None else f'{r:.1f}°'}")
+
+
+def verify_table(report: dict[str, object]) -> str:
+    """The hold test (verdict, its reasons, the squeeze's and each push's movement from the
+    planned pose) and ε of a verify report, as an HTML table."""
+    hold = report["hold"]
+    r = [_row("hold test", "passed" if hold["passed"] else "failed")]
+    r += [_row("  why", reason) for reason in hold.get("reasons") or []]
+    if "squeeze" in hold:
+        r.append(_row("squeeze", movement_text(hold["squeeze"], "did not run")))
+    for d in hold.get("directions") or []:
+        r.append(_row(f"push {d.get('direction', '')}", movement_text(d, "did not run")))
+    q = report.get("quality", {})
+    if q:
+        r.append(_row("force closure", "yes" if q["force_closure"] else "no"))
+        r.append(_row("ε (Q1)", f"{q['epsilon']:.4f}"))
+        if q.get("contacts") == 2 and not q["force_closure"]:
+            r.append(_row("why", TWO_CONTACTS))
+    if "robustness" in report:
+        rb = report["robustness"]
+        r.append(_row("robustness", f"{rb['passed_share']:.0%} of {rb['trials']}"))
+    return "<h2>Verify</h2><table>" + "".join(r) + "</table>"
 
 
 #: Why two contacts give no force closure and ε = 0 (the verify report's ε is Q1).
