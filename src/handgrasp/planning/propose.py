@@ -28,11 +28,13 @@ can do, and tests what it keeps in MuJoCo (:mod:`.closing` does the geometry):
    short local search on E (:mod:`.screening`): a search from the contacts answers such a
    posture, and a set that holds at its own posture alone is often marginal (the answers of
    searches from such sets held 35-70% of the time on the ball and the mug with two fingers,
-   against 80-100% with the whole screening; README); a set that passes all is accepted, and
-   the scores that pick where the next batch samples rise near it (and fall near one that
-   fails); near-duplicates (every contact within 1 cm of an accepted set's) are not tested.
-   This stops when ``count`` sets are accepted, or the budget of batches or of hold tests is
-   spent.
+   against 80-100% with the whole screening; README); the object's movement is judged
+   against 0.8 of the verdict's limits (:attr:`~.settings.ProposalSettings.screen_margin`),
+   since the answer is a posture the screening did not test; a set that passes all is
+   accepted, and the scores that pick where the next batch samples rise near it (and fall
+   near one that fails); near-duplicates (every contact within 1 cm of an accepted set's)
+   are not tested. This stops when ``count`` sets are accepted, or the budget of batches or
+   of hold tests is spent.
 
 The answer: the accepted sets by ε, then, if fewer than ``count`` passed, the best other good
 sets (``holds`` False if tested, None if not). Each carries its posture, which reaches the

@@ -6,6 +6,11 @@ same contacts.
 A search from a contact set answers a pose about 1.5 cm from the set's own, with joints
 30-40° different (each finger reaches a point with four joints, so a whole region of poses
 reaches the contacts), and a set that holds at its own posture alone is often marginal there.
+The movement rules are judged with a margin (:attr:`~.settings.ProposalSettings.screening_hold`:
+0.8 of the verdict's 2 cm and 15°): the answer is still another posture. On the pybullet batch
+(benchmarks/user_batch.py), the 13 sets screened without it that were searched, tested again
+at their four postures with it, 7 fail: the 4 sets with all 8 failing answers of the batch
+among their 16, and 3 sets whose 12 answers held; the 6 it keeps held all their 24 answers.
 """
 
 from __future__ import annotations
