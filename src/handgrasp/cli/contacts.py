@@ -8,6 +8,7 @@ from pathlib import Path
 
 from .args import (
     add_hand_args,
+    add_method_arg,
     argtype,
     hand_from_args,
     nonnegative_int_arg,
@@ -78,6 +79,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--ik", type=Path, metavar="FILE.npz",
                    help="finger IK of the screening at other postures (default: the shipped "
                    "model)")
+    add_method_arg(p, "the search whose answers from each set the hold screening tests (3 "
+                   "trials at σn 0.1, 2000 steps each, in the set's bounds)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_hand_args(p)
     p.set_defaults(func=run)
@@ -86,6 +89,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from ..experiments.methods import search_method
     from ..fcnn import load_ik
     from ..objects.spec import load_object, object_file_spec
     from ..planning.propose import ProposalSettings, contacts_document, propose
@@ -102,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
     settings = ProposalSettings(batch=args.batch_size, max_batches=args.batches,
                                 hold_tests=args.hold_tests)
     found = propose(shape, hand, args.fingers, args.count, np.random.default_rng(args.seed),
-                    settings, ik=ik, progress=not args.quiet and sys.stderr.isatty())
+                    settings, ik=ik, progress=not args.quiet and sys.stderr.isatty(),
+                    method=search_method(args.method))
     if not found:
         raise InputError(f"no contact set found for {','.join(args.fingers)} on "
                          f"{args.object} within {args.batches} batches of {args.batch_size} "

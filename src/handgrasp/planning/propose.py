@@ -24,10 +24,12 @@ can do, and tests what it keeps in MuJoCo (:mod:`.closing` does the geometry):
    friction then resists less torque);
 5. after each batch the best untested good sets (by ε) are put to the hold test of
    :mod:`~handgrasp.physics.hold` at their own posture and, given a finger IK, at three other
-   postures that reach them: the IK's at poses about 1 cm and 5° from their own, found by a
-   short local search on E (:mod:`.screening`): a search from the contacts answers such a
-   posture, and a set that holds at its own posture alone is often marginal (the answers of
-   searches from such sets held 35-70% of the time on the ball and the mug with two fingers,
+   postures that reach them: given a search method, its answers from the set (what ``solve``
+   and ``batch`` answer; ``handgrasp contacts --method``, default ``robust``), else the IK's
+   at poses about 1 cm and 5° from their own, found by a short local search on E
+   (:mod:`.screening`): a search from the contacts answers such a posture, and a set that
+   holds at its own posture alone is often marginal (the answers of searches from such sets
+   held 35-70% of the time on the ball and the mug with two fingers,
    against 80-100% with the whole screening; README); a set that passes all is accepted, and
    the scores that pick where the next batch samples rise near it (and fall near one that
    fails); near-duplicates (every contact within 1 cm of an accepted set's) are not tested.
@@ -59,18 +61,12 @@ from ..scenarios.contacts_file import contacts_document as contacts_document_of
 from ..util.progress import tracked
 from ..util.validation import InputError, positive_int
 from .closing import PalmLatents, close_hand, perturb_palms, sample_palms
-from .screening import screen
-from .settings import ProposalSettings
+from .screening import TrialsSearch, screen
+from .settings import BOUNDS_SHARE, ProposalSettings
 
 Array = NDArray[np.float64]
 #: Two-finger sets count as opposed when their normals are within this of antiparallel.
 OPPOSED_DEG = 20.0
-#: The bounds written with a proposal: this share of Table I's spans, centred on its pose. The
-#: whole of Table I's box lets a search land on another wrist pose whose fingers reach the
-#: same points in other postures (on the ball with five fingers, at σn = 0.1, its answers
-#: ended a median 42 mm from the proposal's pose and 3 in 10 held; with half the spans, 6 mm
-#: and 8 in 10).
-BOUNDS_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -176,10 +172,13 @@ def _distinct(order: NDArray[np.int64], contacts: Array, separation_m: float,
 
 def propose(shape: Shape, hand: Hand, fingers: tuple[str, ...], count: int,
             rng: np.random.Generator, settings: ProposalSettings | None = None,
-            ik: SearchIK | None = None, progress: bool = False) -> list[Proposal]:
+            ik: SearchIK | None = None, progress: bool = False,
+            method: TrialsSearch | None = None) -> list[Proposal]:
     """Up to ``count`` proposed contact sets for ``fingers`` on ``shape``, best first (fewer
     if the budget of ``settings`` finds fewer; see the module docstring). ``ik``: the finger
-    IK of the screening at other postures (none: their own only); ``progress``: a bar."""
+    IK of the screening at other postures (none: their own only); ``method``: the search
+    whose answers from a set are those postures (none: a short local search stands in,
+    :mod:`.screening`); ``progress``: a bar."""
     s = settings or ProposalSettings()
     count = positive_int(count, "count")
     fingers = tuple(fingers)
@@ -209,21 +208,9 @@ def propose(shape: Shape, hand: Hand, fingers: tuple[str, ...], count: int,
         kept["where"] = keep
         pool.add(lat, score, kept)
         contacts, key, good = pool.get("contacts")[:, idx], pool.get("key"), pool.get("good")
-        passed = list(np.nonzero(pool.holds == 1)[0])
         if spec is not None and tests < s.hold_tests:
-            order = np.nonzero(good & (pool.holds == -1))[0]
-            order = order[np.argsort(key[order], kind="stable")]
-            batch_tests = min(s.hold_per_batch, s.hold_tests - tests)
-            for i in _distinct(order, contacts, s.separation_m, passed, batch_tests):
-                if tests >= s.hold_tests:
-                    break
-                ok, n = screen(shape, hand, spec, involved, pool.get("pose")[i],
-                                pool.get("q")[i], pool.get("contacts")[i],
-                                pool.get("normals")[i], ik, rng, s, s.hold_tests - tests)
-                pool.holds[i] = int(ok)
-                pool.bump(i, 3.0 if ok else -1.0)
-                tests += n
-            passed = list(np.nonzero(pool.holds == 1)[0])
+            tests += _screen_batch(pool, shape, hand, spec, involved, ik, rng, s, tests, method)
+        passed = list(np.nonzero(pool.holds == 1)[0])
         if spec is not None:
             accepted = _distinct(np.array(passed)[np.argsort(key[passed], kind="stable")]
                                  if passed else np.zeros(0, np.int64),
@@ -234,6 +221,32 @@ def propose(shape: Shape, hand: Hand, fingers: tuple[str, ...], count: int,
         elif len(_distinct(np.nonzero(good)[0], contacts, s.separation_m, [], count)) == count:
             break
     return _answer(pool, idx, count, s.separation_m, tested=spec is not None)
+
+
+def _screen_batch(pool: _Pool, shape: Shape, hand: Hand, spec: dict[str, object],
+                  involved: NDArray[np.bool_], ik: SearchIK | None, rng: np.random.Generator,
+                  s: ProposalSettings, tests: int, method: TrialsSearch | None) -> int:
+    """Screen the best untested good sets of ``pool`` (:func:`~.screening.screen`), at most
+    ``s.hold_per_batch`` distinct ones and the hold tests left of ``s.hold_tests`` after the
+    ``tests`` run so far; record each verdict and raise (or lower) its candidate's score.
+    Returns the hold tests run."""
+    idx = np.nonzero(involved)[0]
+    contacts, key, good = pool.get("contacts")[:, idx], pool.get("key"), pool.get("good")
+    passed = list(np.nonzero(pool.holds == 1)[0])
+    order = np.nonzero(good & (pool.holds == -1))[0]
+    order = order[np.argsort(key[order], kind="stable")]
+    run = 0
+    for i in _distinct(order, contacts, s.separation_m, passed,
+                       min(s.hold_per_batch, s.hold_tests - tests)):
+        if tests + run >= s.hold_tests:
+            break
+        ok, n = screen(shape, hand, spec, involved, pool.get("pose")[i], pool.get("q")[i],
+                       pool.get("contacts")[i], pool.get("normals")[i], ik, rng, s,
+                       s.hold_tests - tests - run, method)
+        pool.holds[i] = int(ok)
+        pool.bump(i, 3.0 if ok else -1.0)
+        run += n
+    return run
 
 
 def _answer(pool: _Pool, idx: NDArray[np.int64], count: int, separation_m: float,

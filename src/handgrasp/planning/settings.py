@@ -15,6 +15,13 @@ from ..util.validation import (
     positive_int,
 )
 
+#: The bounds written with a proposal: this share of Table I's spans, centred on its pose. The
+#: whole of Table I's box lets a search land on another wrist pose whose fingers reach the
+#: same points in other postures (on the ball with five fingers, at σn = 0.1, its answers
+#: ended a median 42 mm from the proposal's pose and 3 in 10 held; with half the spans, 6 mm
+#: and 8 in 10).
+BOUNDS_SHARE = 0.5
+
 
 @dataclass(frozen=True)
 class ProposalSettings:
@@ -44,17 +51,24 @@ class ProposalSettings:
     answers); 0: its own posture only."""
     posture_spread: tuple[float, float] = (0.01, 5.0)
     """Standard deviations (metres, degrees) of those poses about the set's own."""
+    search_noise: float = 0.1
+    """σ_n of the reward noise of the searches whose answers the screening tests, given a
+    search method (the noise of the paper's Fig. 8, and ``batch``'s default)."""
+    search_steps: int = 2000
+    """Evaluations of each of those searches (the paper's trial, ``solve``'s default)."""
     hold: HoldSettings = field(default_factory=HoldSettings)
     """The hold test's settings."""
 
     def __post_init__(self) -> None:
-        for name in ("batch", "max_batches", "paths", "elites", "hold_per_batch"):
+        for name in ("batch", "max_batches", "paths", "elites", "hold_per_batch",
+                     "search_steps"):
             positive_int(getattr(self, name), name)
         for name in ("hold_tests", "posture_trials"):
             nonnegative_int(getattr(self, name), name)
         if finite_float(self.explore, "explore", 0.0) > 1:
             raise InputError(f"explore is a share in [0, 1], got {self.explore!r}")
         positive_float(self.separation_m, "separation_m")
+        nonnegative_float(self.search_noise, "search_noise")
         lo, hi = (nonnegative_float(g, "gap_m") for g in self.gap_m)
         if lo > hi:
             raise InputError(f"gap_m must be a range (low, high), got {self.gap_m}")
