@@ -28,8 +28,9 @@ records.
 
     python benchmarks/batch.py [--repeats 3] [--contacts 4] [--seeds 16] [--steps 2000 1000]
                                [--method robust] [--mug] [--verify-ab 8] [--no-reference]
+                               [--name batch]
 
-Writes benchmarks/results/batch.json (batch_mug.json with ``--mug``).
+Writes benchmarks/results/batch.json (batch_mug.json with ``--mug``; ``--name`` another name).
 """
 
 from __future__ import annotations
@@ -242,6 +243,7 @@ def main() -> None:
     parser.add_argument("--mug", action="store_true", help="add the shipped mug (a mesh)")
     parser.add_argument("--verify-ab", type=int, default=8,
                         help="answers per object timed by verify, reference against default")
+    parser.add_argument("--name", help="the results file's name (default: batch, batch_mug)")
     parser.add_argument("--no-reference", action="store_true",
                         help="skip the reference hold path's batch runs")
     args = parser.parse_args()
@@ -320,7 +322,7 @@ def main() -> None:
                 for path in ("reference", "default")]
         ab_table += "\n\n" + print_table(["object", "hold path"] + [f"{p} ms" for p in labels]
                                          + ["rest ms", "verify ms (mean)"], rows)
-    path = write_json("batch_mug" if args.mug else "batch", {
+    path = write_json(args.name or ("batch_mug" if args.mug else "batch"), {
         "machine": machine(), "load_average_before_after": [started, os.getloadavg()],
         "settings": {"objects": [o.name for o in objects],
                      "fingers": ["thumb", "index", "middle"], "contacts_per_object":
