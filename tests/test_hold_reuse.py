@@ -269,3 +269,14 @@ def test_the_planned_quality_is_one_hull_per_contact_set(monkeypatch):
                   (points[:3], normals[:3], 0.6, np.zeros(3), 0.05)):
         assert verify_module.planned_contact_quality(*other) == real(*other)
     assert len(calls) == 5
+
+
+def test_the_model_key_keeps_every_digit_of_an_array_in_the_document():
+    # NumPy prints both as [0.12345679 0. 0.]: a key from the printed array would collide
+    spec = {"shape": "sphere", "radius_m": 0.035,
+            "pose": {"position_m": np.array([0.1234567890, 0.0, 0.0])}}
+    other = {"shape": "sphere", "radius_m": 0.035,
+             "pose": {"position_m": np.array([0.1234567891, 0.0, 0.0])}}
+    assert str(spec["pose"]["position_m"]) == str(other["pose"]["position_m"])
+    assert model_key(HAND, spec, Path("."), SETTINGS, None) != \
+        model_key(HAND, other, Path("."), SETTINGS, None)

@@ -118,6 +118,11 @@ def compile_hold_model(hand: Hand, pose: NDArray, spec: dict[str, object], base_
     return mujoco.MjModel.from_xml_string(to_text(root), assets=files)
 
 
+def _listed(value: object) -> object:
+    """An array-like of an object document as JSON (every digit: the key must not round)."""
+    return np.asarray(value).tolist()
+
+
 def model_key(hand: Hand, spec: dict[str, object], base_dir: Path, settings: HoldSettings,
                cache_dir: Path | None) -> tuple:
     """What a compiled hold model depends on (a mesh file by its path, size and time)."""
@@ -127,7 +132,7 @@ def model_key(hand: Hand, spec: dict[str, object], base_dir: Path, settings: Hol
         path = (path if path.is_absolute() else Path(base_dir) / path).resolve()
         st = path.stat() if path.is_file() else None
         stamp = (str(path),) + (() if st is None else (st.st_size, st.st_mtime_ns))
-    return (hand, json.dumps(spec, sort_keys=True, default=str), stamp, settings.mass_kg,
+    return (hand, json.dumps(spec, sort_keys=True, default=_listed), stamp, settings.mass_kg,
             settings.contact, settings.actuators, settings.timestep_s,
             None if cache_dir is None else str(cache_dir))
 
