@@ -24,6 +24,7 @@ from common import machine, write_json
 from search import ik_source, load_ik
 
 from handgrasp.experiments.compare import CompareSettings, markdown_table, run_comparison, summary
+from handgrasp.experiments.compare_file import CURVES
 from handgrasp.experiments.limits import cone_limit_m
 from handgrasp.hcnn import SearchSettings
 from handgrasp.scenarios import paper_block
@@ -140,7 +141,7 @@ def main() -> None:
             },
             "summary": rows,
             "cramer_rao": bounds,
-            "runs": [{k: v for k, v in r.items() if k != "error_m"} for r in runs],
+            "runs": [{k: v for k, v in r.items() if k not in CURVES} for r in runs],
             "table_md": table,
             "time": time.time(),
         },

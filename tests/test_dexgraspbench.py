@@ -164,7 +164,7 @@ def test_our_own_poses_keep_the_pregrasp_clear_of_the_mug(tmp_path):
     nothing goes deeper than the grasp itself, and press along the normals: it passes."""
     from helpers import reference_result
 
-    from handgrasp.physics.dexgraspbench import dexgraspbench_report, normal_poses
+    from handgrasp.physics.dexgraspbench_report import dexgraspbench_report, normal_poses
     from handgrasp.physics.grip import press_targets
     from handgrasp.scenarios.result_file import angles_of
 

@@ -187,17 +187,8 @@ LONG_FUNCTIONS = {
     "pass of the hot path (issue 22's kernels)",
     "objects/segments.py::min_convex": "the capsule query's convex core, one vectorised pass "
     "(issue 22's kernels)",
-    "objects/sdf_build.py::build_grid": "grown with issue 20/22's mesh work this round, not "
-    "yet split by its owner",
-    "hand/mjcf.py::hand_mjcf": "new with issue 23's actuators and inertias, not yet split by "
-    "its owner",
-    "physics/dexgraspbench.py::dexgraspbench_hold": "new with issue 23 (DexGraspBench's "
-    "protocol, its steps in order), not yet split by its owner",
 }
-LONG_MODULES = {
-    "physics/dexgraspbench.py": "new with issue 23 (the protocol and its own poses), not yet "
-    "split by its owner",
-}
+LONG_MODULES: dict[str, str] = {}
 MAX_FUNCTION_LINES, MAX_MODULE_LINES = 60, 350
 
 

@@ -129,40 +129,55 @@ def hand_mjcf(
     if drive is not None:
         add_joint_dynamics(root, drive)
     world = ET.SubElement(root, "worldbody")
-    parent = world
-    if wrist_joints:
-        for k, name in enumerate(WRIST_JOINTS):
-            body_name = "palm" if name == "wrist_rz" else f"{name}_body"
-            attrs = {"name": body_name}
-            if k == 0:
-                attrs["childclass"] = "handgrasp"
-            parent = ET.SubElement(parent, "body", attrs)
-            ET.SubElement(parent, "joint", {"name": name, "axis": AXES[k % 3],
-                                            "class": "wrist_slide" if k < 3 else "wrist_hinge"})
-            if body_name != "palm":
-                ET.SubElement(parent, "inertial", _WRIST_INERTIAL)
-    else:
-        pose = np.zeros(6) if pose is None else np.asarray(pose, dtype=float)
-        quat = quaternion_wxyz_from_matrix(matrix_from_euler_xyz(pose[3:]))
-        parent = ET.SubElement(world, "body", name="palm", childclass="handgrasp",
-                               pos=vec(pose[:3]), quat=vec(quat))
-    _inertial(parent, combine([capsule_inertial(a, b, r)
-                               for (a, b), r in zip(volume.palm_H, volume.radii[:4],
-                                                    strict=True)]))
-    centre, half = palm_box(hand)
-    ET.SubElement(parent, "geom", {"name": "palm", "class": "visual", "type": "box",
-                                   "pos": vec(centre), "size": vec(half)})
-    ET.SubElement(parent, "site", name="wrist", pos="0 0 0", size="0.004")
-    for i, finger in enumerate(hand.finger_names[1:], start=0):
-        a, b = volume.palm_H[i]
-        ET.SubElement(parent, "geom", {"name": f"{finger}_metacarpal", "class": "collision",
-                                       "fromto": f"{vec(a)} {vec(b)}",
-                                       "size": fmt(volume.radii[i])})
+    palm = _wrist_chain(world) if wrist_joints else _fixed_palm(world, pose)
+    _palm(palm, hand, volume)
     for f in range(5):
-        _finger(parent, hand, volume, f)
+        _finger(palm, hand, volume, f)
     if drive is not None:
         root.append(actuator_element(hand, drive, wrist=wrist_joints))
     return root
+
+
+def _wrist_chain(world: ET.Element) -> ET.Element:
+    """The six wrist joints ``wrist_*``, a body each, nested in the world; the last body is
+    the palm (returned)."""
+    parent = world
+    for k, name in enumerate(WRIST_JOINTS):
+        body_name = "palm" if name == "wrist_rz" else f"{name}_body"
+        attrs = {"name": body_name}
+        if k == 0:
+            attrs["childclass"] = "handgrasp"
+        parent = ET.SubElement(parent, "body", attrs)
+        ET.SubElement(parent, "joint", {"name": name, "axis": AXES[k % 3],
+                                        "class": "wrist_slide" if k < 3 else "wrist_hinge"})
+        if body_name != "palm":
+            ET.SubElement(parent, "inertial", _WRIST_INERTIAL)
+    return parent
+
+
+def _fixed_palm(world: ET.Element, pose: NDArray | None) -> ET.Element:
+    """The palm fixed in the world at ``pose`` (metres and radians; default the origin)."""
+    pose = np.zeros(6) if pose is None else np.asarray(pose, dtype=float)
+    quat = quaternion_wxyz_from_matrix(matrix_from_euler_xyz(pose[3:]))
+    return ET.SubElement(world, "body", name="palm", childclass="handgrasp",
+                         pos=vec(pose[:3]), quat=vec(quat))
+
+
+def _palm(palm: ET.Element, hand: Hand, volume: HandVolume) -> None:
+    """The palm body's inertia (of its metacarpal capsules), its visual box, the ``wrist``
+    site and the collision capsules of the four metacarpals."""
+    _inertial(palm, combine([capsule_inertial(a, b, r)
+                             for (a, b), r in zip(volume.palm_H, volume.radii[:4],
+                                                  strict=True)]))
+    centre, half = palm_box(hand)
+    ET.SubElement(palm, "geom", {"name": "palm", "class": "visual", "type": "box",
+                                 "pos": vec(centre), "size": vec(half)})
+    ET.SubElement(palm, "site", name="wrist", pos="0 0 0", size="0.004")
+    for i, finger in enumerate(hand.finger_names[1:], start=0):
+        a, b = volume.palm_H[i]
+        ET.SubElement(palm, "geom", {"name": f"{finger}_metacarpal", "class": "collision",
+                                     "fromto": f"{vec(a)} {vec(b)}",
+                                     "size": fmt(volume.radii[i])})
 
 
 def to_text(root: ET.Element) -> str:

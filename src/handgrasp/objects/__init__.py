@@ -11,7 +11,7 @@ from .assets import asset_path
 from .frame import Pose
 from .mesh import MeshObject, read_mesh
 from .primitives import Box, Cylinder, Sphere
-from .sdf_build import default_cache_dir
+from .sdf_cache import default_cache_dir
 from .sdf_grid import GridSettings
 from .shape import Shape
 from .spec import OBJECT_FORMAT, load_object, object_file_spec, object_json, read_object_file

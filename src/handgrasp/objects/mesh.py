@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from ..util.validation import InputError
 from .frame import Pose
 from .mesh_file import MESH_SUFFIXES, read_repaired
-from .sdf_build import cache_key, load_or_build
+from .sdf_cache import cache_key, load_or_build
 from .sdf_grid import GridSettings, SDFGrid
 from .segments import min_sampled
 from .shape import SolidBase

@@ -24,7 +24,7 @@ from ..util.files import atomic_path, read_cached_arrays
 from ..util.validation import InputError, positive_float
 from .cloud import CLOUD_SUFFIXES, check_cloud, read_cloud, reconstruct
 from .repair import REPAIR_VERSION, RepairedMesh, repair_mesh
-from .sdf_build import default_cache_dir
+from .sdf_cache import default_cache_dir
 from .units import check_extent
 from .winding import inside
 
@@ -52,7 +52,7 @@ def read_repaired(path: str | Path, scale: float = 1.0,
         Factor from file units to metres, > 0.
     cache_dir : path, optional
         The repaired mesh is kept there (``mesh-<sha256>.npz``, keyed by the file's bytes, the
-        scale and :data:`~.repair.REPAIR_VERSION`; default: :func:`.sdf_build.default_cache_dir`)
+        scale and :data:`~.repair.REPAIR_VERSION`; default: :func:`.sdf_cache.default_cache_dir`)
         and read back instead of repairing again (a point cloud is not reconstructed again).
 
     Raises

@@ -1,5 +1,5 @@
-"""The build of a mesh's signed-distance grid (:class:`~.sdf_grid.SDFGrid`) and its cache on
-disk, by content.
+"""The build of a mesh's signed-distance grid (:class:`~.sdf_grid.SDFGrid`); its cache on disk,
+by content, is :mod:`.sdf_cache`.
 
 Build (:func:`build_grid`), on a regular grid of spacing h over the mesh's box padded by
 ``band_m + 2 h``:
@@ -27,18 +27,11 @@ Build (:func:`build_grid`), on a regular grid of spacing h over the mesh's box p
 
 from __future__ import annotations
 
-import hashlib
-from pathlib import Path
-
 import numpy as np
 import trimesh
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from ..util.cache import cache_folder, keep_under_cap
-from ..util.files import atomic_path, read_cached_arrays
-from ..util.validation import InputError
-from .repair import REPAIR_VERSION
 from .sdf_grid import Array, GridSettings, SDFGrid
 from .triangles import FACE, TriangleSet, closest_offsets, signed_distances
 from .winding import inside
@@ -187,11 +180,26 @@ def build_grid(mesh: trimesh.Trimesh, settings: GridSettings | None = None,
     del edt
     far = np.flatnonzero(rest & ~band)
     values[far] = np.sqrt(_pair_d2(ts, origin, h, n, far, cand[far]))
+    _band_passes(ts, adjacent, origin, h, n, band, cand, values)
+    if not closed:  # holes may join the inside and the outside: sign every node on its own
+        _winding_signs(mesh, values, band, far, origin, h, n)
+        return SDFGrid(origin, h, values.reshape(n).astype(np.float32))
+    values = values.reshape(n)
+    _vote_signs(values, rest.reshape(n), in0)
+    return SDFGrid(origin, h, values.astype(np.float32))
+
+
+def _band_passes(ts: TriangleSet, adjacent: NDArray[np.intp], origin: Array, h: float,
+                 n: tuple, band: NDArray[np.bool_], cand: NDArray[np.int32],
+                 values: Array) -> None:
+    """Step 2's passes over the band nodes, in place: each takes the nearest of the triangles
+    of its stencil's nodes and their edge neighbours (``cand``, flat, and its distance in
+    ``values``); later passes only where a neighbour's triangle improved."""
     # band nodes are >= 2 nodes inside the box (its padding): their neighbours need no clipping
     steps = np.array([n[1] * n[2], n[2], 1])
     stencil = STENCIL @ steps
     active = band
-    for _ in range(BAND_PASSES):  # later passes: only where a neighbour's triangle improved
+    for _ in range(BAND_PASSES):
         node = np.flatnonzero(active)
         if len(node) == 0:
             break
@@ -209,12 +217,11 @@ def build_grid(mesh: trimesh.Trimesh, settings: GridSettings | None = None,
         changed.reshape(-1)[node[improved]] = True
         active = band & ndimage.binary_dilation(
             changed, ndimage.generate_binary_structure(3, 1)).reshape(-1)
-    if not closed:  # holes may join the inside and the outside: sign every node on its own
-        _winding_signs(mesh, values, band, far, origin, h, n)
-        return SDFGrid(origin, h, values.reshape(n).astype(np.float32))
-    values = values.reshape(n)
-    rest = rest.reshape(n)
-    # 3. signs of the regions off layer 0, by vote of their layer-0 neighbours
+
+
+def _vote_signs(values: Array, rest: NDArray[np.bool_], in0: NDArray[np.bool_]) -> None:
+    """Step 3, in place on the grid ``values``: the sign of each connected region off layer 0
+    (``rest``), by the vote of the layer-0 nodes (``in0``) next to it."""
     labels, count = ndimage.label(rest)
     votes = np.zeros(count + 1)
     sign0 = np.sign(values) * in0
@@ -226,7 +233,6 @@ def build_grid(mesh: trimesh.Trimesh, settings: GridSettings | None = None,
             votes += np.bincount(labels[tuple(a)].ravel(), sign0[tuple(b)].ravel(), count + 1)
     region_sign = np.where(votes < 0, -1.0, 1.0)
     values[rest] *= region_sign[labels[rest]]
-    return SDFGrid(origin, h, values.astype(np.float32))
 
 
 def _winding_signs(mesh: trimesh.Trimesh, values: Array, band: NDArray[np.bool_],
@@ -293,57 +299,3 @@ def _least(ts: TriangleSet, origin: Array, h: float, n: tuple, node: NDArray[np.
     own_d2 = np.empty(len(node))
     own_d2[row[mine]] = d2[mine]
     return np.sqrt(d2[first]), face[first], np.sqrt(own_d2)
-
-
-# --- cache ----------------------------------------------------------------------------------
-
-
-def default_cache_dir() -> Path:
-    """``$HANDGRASP_CACHE_DIR``, else ``~/.cache/handgrasp`` (:mod:`handgrasp.util.cache`)."""
-    return cache_folder()
-
-
-def cache_key(content: bytes, scale: float, settings: GridSettings) -> str:
-    """sha256 of the mesh file's bytes, the scale and the grid settings."""
-    digest = hashlib.sha256(content)
-    digest.update(f"|scale={scale!r}|{settings.key()}|repair{REPAIR_VERSION}".encode())
-    return digest.hexdigest()
-
-
-def load_or_build(mesh: trimesh.Trimesh, key: str, settings: GridSettings,
-                  cache_dir: Path | None, closed: bool = True) -> tuple[SDFGrid, bool]:
-    """The grid from ``cache_dir/sdf-<key>.npz`` when it is there and sound, else built and
-    written there (atomically; a folder that cannot be written is skipped). ``closed``: see
-    :func:`build_grid`. Returns the grid and whether it came from the cache."""
-    cache_dir = default_cache_dir() if cache_dir is None else Path(cache_dir)
-    path = cache_dir / f"sdf-{key}.npz"
-    grid = _read_cache(path, key)
-    if grid is not None:
-        return grid, True
-    grid = build_grid(mesh, settings, closed)
-    try:
-        cache_dir.mkdir(parents=True, exist_ok=True)
-        with atomic_path(path, suffix=".npz") as tmp:
-            np.savez(tmp, key=np.array(key), origin=grid.origin, spacing=np.array(grid.spacing),
-                     values=grid.values)
-        keep_under_cap(cache_dir, keep=path)
-    except (OSError, InputError):
-        pass
-    return grid, False
-
-
-def _read_cache(path: Path, key: str) -> SDFGrid | None:
-    """The cached grid, or None when missing or unsound (then it is rebuilt)."""
-    data = read_cached_arrays(path, key, ("origin", "spacing", "values"))
-    if data is None:
-        return None
-    origin = np.asarray(data["origin"], dtype=float)
-    values = np.asarray(data["values"], dtype=np.float32)
-    if data["spacing"].shape != ():
-        return None
-    spacing = float(data["spacing"])
-    if (origin.shape != (3,) or values.ndim != 3 or min(values.shape) < 2
-            or not (np.all(np.isfinite(origin)) and np.isfinite(spacing) and spacing > 0)
-            or not np.all(np.isfinite(values))):
-        return None
-    return SDFGrid(origin, spacing, values)

@@ -1,7 +1,7 @@
 """A signed-distance grid of a watertight mesh: built once (exact near the surface), queried by
 trilinear interpolation (the mesh's hot path).
 
-The build and the cache are in :mod:`.sdf_build`.
+The build is in :mod:`.sdf_build`, the cache in :mod:`.sdf_cache`.
 
 Query (:meth:`SDFGrid.distance`, :meth:`SDFGrid.distance_normal`,
 :meth:`SDFGrid.distance_gradient`): trilinear interpolation of the node values and its analytic

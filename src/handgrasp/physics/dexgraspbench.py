@@ -207,6 +207,13 @@ class _Sim:
             for _ in range(s.steps_per_interp):
                 self.mj.mj_step(self.model, self.data)
 
+    def close(self, q_pre: NDArray, q: NDArray, q_squeeze: NDArray) -> None:
+        """Step 4: from the pre-closing state at ``q_pre``, the servo targets to the grasp
+        ``q``, then to the squeeze ``q_squeeze``."""
+        self.reset(q_pre)
+        self.interpolate(q_pre, q)
+        self.interpolate(q, q_squeeze)
+
     def push(self, direction: NDArray) -> tuple[float, float, bool]:
         """The push of one direction from the current state: the worst displacement and turn
         over the checks up to the first outside the limits, and whether there was none."""
@@ -275,8 +282,46 @@ def dexgraspbench_hold(hand: Hand, pose: NDArray, q: NDArray, spec: dict[str, ob
     q = np.asarray(q, float)
     q_pre = s.pregrasp_scale * q if q_pre is None else np.asarray(q_pre, float)
     q_squeeze = s.squeeze_scale * q if q_squeeze is None else np.asarray(q_squeeze, float)
-    root, files = dexgraspbench_scene(hand, pose, spec, base_dir, s, drive, cache_dir)
-    sim = _Sim(root, files, hand, s)
+    sim = _Sim(*dexgraspbench_scene(hand, pose, spec, base_dir, s, drive, cache_dir), hand, s)
+    pre, reasons = _pregrasp(sim, hand, pose, q_pre, s)
+    out: dict[str, object] = {"passed": False, "reasons": reasons, "directions": [],
+                              "squeeze": None, "pregrasp": pre}
+    if reasons:
+        return out
+    sim.close(q_pre, q, q_squeeze)
+    disp, rot = sim.moved()
+    out["squeeze"] = {"displacement_m": disp, "rotation_deg": rot}
+    out["directions"] = _pushes(sim, (q_pre, q, q_squeeze), s, reasons, replay, stop_early)
+    out["passed"] = not reasons
+    return out
+
+
+def _pushes(sim: _Sim, postures: tuple[NDArray, NDArray, NDArray], s: DexGraspBenchSettings,
+            reasons: list[str], replay: bool, stop_early: bool) -> list[dict[str, object]]:
+    """Steps 5-6 from the closed hand: each push from the state after the closing (or, with
+    ``replay``, after closing again through ``postures``), its worst movement and verdict;
+    the reason of each that fails is appended to ``reasons``."""
+    closed, out = sim.state(), []
+    for label, direction in DIRECTIONS.items():
+        if replay:
+            sim.close(*postures)
+        else:
+            sim.restore(closed)
+        d = np.asarray(direction, float)
+        disp, rot, ok = sim.push(d)
+        out.append({"direction": label, "force_n": (s.push_n * d).tolist(),
+                    "displacement_m": disp, "rotation_deg": rot, "passed": ok})
+        if not ok:
+            reasons.append(_push_failure(label, disp, rot, s))
+            if stop_early:
+                break
+    return out
+
+
+def _pregrasp(sim: _Sim, hand: Hand, pose: NDArray, q_pre: NDArray,
+              s: DexGraspBenchSettings) -> tuple[dict[str, float], list[str]]:
+    """Step 3 at the pre-grasp posture ``q_pre``: the hand-object penetration MuJoCo finds and
+    the deepest overlap of our capsules (metres), and a reason for each over the limit."""
     sim.reset(q_pre)
     volume = HandVolume(hand)
     pre = {"penetration_m": sim.penetration(),
@@ -286,86 +331,14 @@ def dexgraspbench_hold(hand: Hand, pose: NDArray, q: NDArray, spec: dict[str, ob
                for key, label in (("penetration_m", "penetration"),
                                   ("self_penetration_m", "self-penetration"))
                if pre[key] > s.max_penetration_m]
-    out: dict[str, object] = {"passed": False, "reasons": reasons, "directions": [],
-                           "squeeze": None, "pregrasp": pre}
-    if reasons:
-        return out
-
-    def close() -> None:
-        sim.reset(q_pre)
-        sim.interpolate(q_pre, q)
-        sim.interpolate(q, q_squeeze)
-
-    close()
-    disp, rot = sim.moved()
-    out["squeeze"] = {"displacement_m": disp, "rotation_deg": rot}
-    closed = sim.state()
-    for label, direction in DIRECTIONS.items():
-        if replay:
-            close()
-        else:
-            sim.restore(closed)
-        d = np.asarray(direction, float)
-        disp, rot, ok = sim.push(d)
-        out["directions"].append({"direction": label, "force_n": (s.push_n * d).tolist(),
-                                  "displacement_m": disp, "rotation_deg": rot, "passed": ok})
-        if not ok:
-            what = []
-            if not disp < s.max_displacement_m:
-                what.append(f"moved {1e3 * disp:.1f} mm > {1e3 * s.max_displacement_m:.0f} mm")
-            if not rot < s.max_rotation_deg:
-                what.append(f"turned {rot:.1f} deg > {s.max_rotation_deg:.0f} deg")
-            reasons.append(f"push {label}: " + ", ".join(what))
-            if stop_early:
-                break
-    out["passed"] = not reasons
-    return out
+    return pre, reasons
 
 
-#: The poses ``verify --protocol dexgraspbench`` gives a grasp: ``scale``, DexGraspBench's rule
-#: for grasp-only methods (x0.9, x1.1), or ``normals``, our own, as a method that supplies its
-#: pre-grasp and squeeze does (:func:`normal_poses`).
-POSES = ("scale", "normals")
-#: ``normals``: the squeeze presses each touching pad with this force (balanced), newtons ...
-NORMALS_SQUEEZE_N = 3.0
-#: ... and the pre-grasp backs each touching pad off this far along its normal, metres.
-NORMALS_BACK_OFF_M = 0.01
-
-
-def normal_poses(doc: dict[str, object], base_dir: Path, drive: HandDrive | None = None,
-                 cache_dir: Path | None = None) -> tuple[NDArray, NDArray]:
-    """Pre-grasp and squeeze postures (5, 4) of our own for a result, as DexGraspBench's main
-    takes them from a method that supplies them (``src/task/convert_format.py`` 80-84): each
-    touching pad backed off :data:`NORMALS_BACK_OFF_M` along its normal, and pressing with
-    :data:`NORMALS_SQUEEZE_N` along it, balanced (:func:`.grip.press_targets`)."""
-    from .grip import press_targets
-
-    squeeze, pre = press_targets(doc, base_dir, NORMALS_SQUEEZE_N, drive,
-                                 back_off_m=NORMALS_BACK_OFF_M, cache_dir=cache_dir)
-    return pre, squeeze
-
-
-def dexgraspbench_report(doc: dict[str, object], base_dir: Path, planned: dict[str, object],
-                         settings: DexGraspBenchSettings | None = None,
-                         cache_dir: Path | None = None, poses: str = "scale") -> dict[str, object]:
-    """The verify report (docs/formats.md) of a checked result document under DexGraspBench's
-    protocol: ``protocol``, ``hold`` {``passed``, ``reasons``, ``directions``, ``squeeze``},
-    ``planned_quality`` (``planned``: the result's contacts, computed by the caller),
-    ``penetration_m`` and ``self_penetration_m`` of the pre-grasp, ``settings``."""
-    from ..scenarios.result_file import angles_of, hand_of, pose_of
-
-    settings = settings or DexGraspBenchSettings()
-    if poses not in POSES:
-        raise ValueError(f"poses must be one of {POSES}, got {poses!r}")
-    q_pre = q_squeeze = None
-    if poses == "normals":
-        q_pre, q_squeeze = normal_poses(doc, base_dir, cache_dir=cache_dir)
-    hold = dexgraspbench_hold(hand_of(doc), pose_of(doc), angles_of(doc["joint_angles_deg"]),
-                              doc["object"], base_dir, settings, cache_dir=cache_dir,
-                              q_pre=q_pre, q_squeeze=q_squeeze)
-    return {"protocol": "dexgraspbench", "poses": poses,
-            "hold": {k: hold[k] for k in ("passed", "reasons", "directions", "squeeze")},
-            "planned_quality": planned,
-            "penetration_m": {"pregrasp": hold["pregrasp"]["penetration_m"]},
-            "self_penetration_m": {"pregrasp": hold["pregrasp"]["self_penetration_m"]},
-            "settings": settings.to_json()}
+def _push_failure(label: str, disp: float, rot: float, s: DexGraspBenchSettings) -> str:
+    """The reason a push failed: how far it moved or turned the object past the limits."""
+    what = []
+    if not disp < s.max_displacement_m:
+        what.append(f"moved {1e3 * disp:.1f} mm > {1e3 * s.max_displacement_m:.0f} mm")
+    if not rot < s.max_rotation_deg:
+        what.append(f"turned {rot:.1f} deg > {s.max_rotation_deg:.0f} deg")
+    return f"push {label}: " + ", ".join(what)

@@ -18,7 +18,7 @@ Layout::
      "robustness": {"trials", "passed_share", "object_noise", "passed"}}   # with noise
 
 A report of DexGraspBench's protocol (``"protocol": "dexgraspbench"``,
-:func:`.dexgraspbench.dexgraspbench_report`) has the same ``format``, ``hold`` and
+:func:`.dexgraspbench_report.dexgraspbench_report`) has the same ``format``, ``hold`` and
 ``planned_quality`` and its own ``penetration_m``, ``self_penetration_m`` and ``settings``.
 """
 

@@ -23,7 +23,8 @@ from ..objects.shape import Shape
 from ..scenarios.result_file import angles_of, contacts_of, hand_of, pose_of
 from ..util.progress import tracked
 from ..util.validation import InputError, nonnegative_float, positive_int
-from .dexgraspbench import POSES, DexGraspBenchSettings, dexgraspbench_report
+from .dexgraspbench import DexGraspBenchSettings
+from .dexgraspbench_report import POSES, dexgraspbench_report
 from .hold import HoldSettings, hold_test
 from .hold_report import HoldReport
 from .quality import Quality, grasp_quality
