@@ -179,8 +179,6 @@ def test_the_documented_ranks_are_the_ones_the_imports_give():
 # ------------------------------------------------------------------ what every module keeps to
 #: Functions longer than 60 lines and modules longer than 350, each with the reason it stays.
 LONG_FUNCTIONS = {
-    "hcnn/search.py::srv_loop": "the search's hot loop, one pass of eqs. (4)-(9) a step, kept "
-    "whole for speed (issue 22 changes it)",
     "hcnn/robust.py::run_robust_trials": "the robust search's epochs, with issue 22's early "
     "stop to come",
     "hcnn/solid.py::SolidGraspEvaluator._choose": "the collision-aware expert choice, one "

@@ -133,16 +133,9 @@ class SRVRun:
     answer_poses: NDArray[np.float64]  # (B, steps, 6): the greedy pose after each step
 
 
-def srv_loop(
-    evaluator: Evaluator,
-    bounds: Bounds,
-    rngs: list[np.random.Generator],
-    noise: NDArray,
-    config: SearchSettings,
-    steps: int,
-    progress: bool = False,
-    desc: str = "SRV search",
-) -> SRVRun:
+def srv_loop(evaluator: Evaluator, bounds: Bounds, rngs: list[np.random.Generator],
+             noise: NDArray, config: SearchSettings, steps: int, progress: bool = False,
+             desc: str = "SRV search") -> SRVRun:
     """The SRV search of ``steps`` steps for B trials, trial b drawing from ``rngs[b]`` only
     (the networks' initial weights, then the activations' noise, then the sensing noise).
 
@@ -150,21 +143,15 @@ def srv_loop(
     variants (``lr_decay_steps``, ``answer_average_fraction``, ``early_stop_m``); its
     ``steps`` is not read.
     """
-    B, T, srv = len(rngs), steps, config.srv
-    if config.kernels == "compiled":
-        from .srv_jit import CompiledSRVBatch
-
-        net: SRVBatch = CompiledSRVBatch(init_params(rngs, srv), srv)
-    else:
-        net = SRVBatch(init_params(rngs, srv), srv)
+    B, T = len(rngs), steps
+    net = _network(rngs, config)
     eps = np.stack([g.standard_normal((T, N_OUTPUT)) for g in rngs], axis=1)  # (T, B, 6)
     sensing = np.stack([g.standard_normal(T) for g in rngs], axis=1) * noise  # (T, B)
 
     lower, span = bounds.lower, bounds.span
-    rewards = np.zeros((B, T))
-    error = np.zeros((B, T))
-    poses = np.zeros((B, T, 6))
-    answers = np.zeros((B, T, 6))  # the greedy pose after each step's update (read only)
+    rewards, error = np.zeros((B, T)), np.zeros((B, T))
+    # the poses proposed, and the greedy pose after each step's update (read only)
+    poses, answers = np.zeros((B, T, 6)), np.zeros((B, T, 6))
     current = 0.5 * (lower + bounds.upper) * np.ones((B, 1))
     current_n, rate = net.inputs[:, :6], net.inputs[:, 6:]  # the inputs: pose and change
     current_n[...] = _normalise(current, bounds)
@@ -187,29 +174,51 @@ def srv_loop(
         if not early_stop or active.all():
             net.learn(a, r_seen, scale, proposal, lower, span)
         else:  # trials that stopped early keep their state and inputs
-            saved = net.params()
-            net.update(a, r_seen, scale)
-            net.keep(~active, saved)
-            moved = 2.0 * (proposal - lower) / span - 1.0  # _normalise(proposal)
-            rate[...] = np.where(active[:, None], moved - current_n, rate)
-            current_n[...] = np.where(active[:, None], moved, current_n)
+            _learn_active(net, a, r_seen, scale, active, 2.0 * (proposal - lower) / span - 1.0)
         rewards[:, k], error[:, k], poses[:, k] = r_seen, E, proposal
-        if early_stop:
-            done = active & (config.early_stop_m > E)
-            steps_run[done] = k + 1
-            active &= ~done
-            if not active.any():
-                break
-    last = int(steps_run.max())
-    hold = np.minimum(np.arange(last), steps_run[:, None] - 1)  # a stopped trial holds its last
-    rows = np.arange(B)[:, None]
+        if early_stop and _stop(active, steps_run, config.early_stop_m > E, k):
+            break
     net.forward()
     final_pose = lower + span * logistic(net.mu)
     if config.answer_average_fraction > 0:
         final_pose = (greedy_sum + final_pose) / (greedy_count + 1)
     answers[np.arange(B), steps_run - 1] = final_pose
-    rewards, error, poses = rewards[rows, hold], error[rows, hold], poses[rows, hold]
-    return SRVRun(rewards, error, poses, steps_run, final_pose, answers[rows, hold])
+    hold = np.minimum(np.arange(int(steps_run.max())), steps_run[:, None] - 1)
+    rows = np.arange(B)[:, None]  # a stopped trial holds its last values
+    return SRVRun(rewards[rows, hold], error[rows, hold], poses[rows, hold], steps_run,
+                  final_pose, answers[rows, hold])
+
+
+def _stop(active: NDArray[np.bool_], steps_run: NDArray[np.int64], under: NDArray[np.bool_],
+          k: int) -> bool:
+    """Early stopping after step ``k`` (0-based), in place: the active trials whose E is
+    ``under`` the tolerance stop, having run k + 1 steps. Whether none is left active."""
+    done = active & under
+    steps_run[done] = k + 1
+    active &= ~done
+    return not active.any()
+
+
+def _network(rngs: list[np.random.Generator], config: SearchSettings) -> SRVBatch:
+    """The B trials' networks, each initialised from its own generator, with the kernels
+    ``config.kernels`` names."""
+    if config.kernels == "compiled":
+        from .srv_jit import CompiledSRVBatch
+
+        return CompiledSRVBatch(init_params(rngs, config.srv), config.srv)
+    return SRVBatch(init_params(rngs, config.srv), config.srv)
+
+
+def _learn_active(net: SRVBatch, a: NDArray, r_seen: NDArray, scale: float,
+                  active: NDArray[np.bool_], moved: NDArray) -> None:
+    """One step's update for the trials still ``active``: the others keep their parameters
+    and their inputs (the pose and its change; ``moved``, the proposal normalised)."""
+    current_n, rate = net.inputs[:, :6], net.inputs[:, 6:]
+    saved = net.params()
+    net.update(a, r_seen, scale)
+    net.keep(~active, saved)
+    rate[...] = np.where(active[:, None], moved - current_n, rate)
+    current_n[...] = np.where(active[:, None], moved, current_n)
 
 
 def run_trials(
