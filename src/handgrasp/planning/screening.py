@@ -8,9 +8,17 @@ A search from a contact set answers a pose about 1.5 cm from the set's own, with
 reaches the contacts), and a set that holds at its own posture alone is often marginal there.
 Given a search method (``handgrasp contacts --method``, default the registry's), those
 postures are the method's own answers from the set, in its bounds, at the screening's noise
-and budget: what ``solve`` and ``batch`` will answer and verify; without one (a caller of
-:func:`~.propose.propose` that names none), a short local search on E stands in for it
-(:func:`reaching_poses`).
+and budget: what ``solve`` will answer and verify; without one (a caller of
+:func:`~.propose.propose` that names none, as ``batch`` does: three searches for every set it
+screens would cost it more than its own searches), a short local search on E stands in for
+it (:func:`reaching_poses`).
+
+The movement rules are judged with a margin (:attr:`~.settings.ProposalSettings.
+screening_hold`: 0.8 of the verdict's 2 cm and 15°): an answer is still a posture other than
+those tested. On the pybullet batch (benchmarks/user_batch.py), of the 13 sets screened
+without it that were searched, tested again at their own and three stand-in postures with it,
+7 fail: the 4 sets that had all 8 failing answers of the batch among their 16, and 3 sets whose
+12 answers held; the 6 it keeps held all their 24 answers.
 """
 
 from __future__ import annotations
@@ -100,7 +108,7 @@ def screen(shape: Shape, hand: Hand, spec: dict[str, object], involved: NDArray[
 
     def holds(pose_k: Array, q_k: Array) -> bool:
         n5 = squeeze_normals(shape, hand, pose_k, q_k, normals, involved)
-        return hold_test(hand, pose_k, q_k, spec, shape, Path("."), n5, s.hold,
+        return hold_test(hand, pose_k, q_k, spec, shape, Path("."), n5, s.screening_hold,
                          stop_early=True).passed
 
     if not holds(pose, q):
