@@ -13,12 +13,17 @@ proposer tested) and the answers' (of the verified grasps), and for all objects 
                                     [--workers 2] [--out DIR]
 
 ``--data`` is pybullet_data's folder (default: ``pybullet_data.getDataPath()`` when pybullet is
-installed). Writes benchmarks/results/user_batch.json.
+installed). Writes benchmarks/results/user_batch.json, with every answer that failed its hold
+test and the verdict's reasons (``failures``). Given an ``--out`` that holds this batch already,
+nothing is run again (a batch resumes): the JSON is written from its records, its wall time
+that of the invocations that wrote them (run.json).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -43,6 +48,26 @@ def data_dir(given: str | None) -> Path:
     return Path(pybullet_data.getDataPath())
 
 
+def failures(out: Path) -> list[dict[str, object]]:
+    """Every verified answer of the batch in ``out`` that failed its hold test: its key, the
+    verdict's reasons, the squeeze's movement and the answer's E."""
+    found = []
+    for line in (out / "grasps.jsonl").read_text().splitlines():
+        rec = json.loads(line)
+        hold = (rec.get("verify") or {}).get("hold")
+        if hold is None or hold["passed"]:
+            continue
+        found.append({"key": rec["key"], "reasons": hold["reasons"], "squeeze": hold["squeeze"],
+                      "error_m": rec["result"]["total_error_m"]})
+    return found
+
+
+def invocations_wall_s(out: Path) -> float:
+    """The wall time of every invocation that wrote this batch's records (run.json)."""
+    run = json.loads((out / "run.json").read_text())
+    return float(sum(i.get("wall_s", 0.0) for i in run["invocations"] if i.get("written")))
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--data", help="pybullet_data's folder")
@@ -64,8 +89,9 @@ def main() -> None:
         out = Path(args.out) if args.out else Path(tmp) / "batch"
         t0 = time.perf_counter()
         report = run_batch(settings, out, workers=args.workers, progress=True)
-        wall = time.perf_counter() - t0
+        wall = time.perf_counter() - t0 if report.before == 0 else invocations_wall_s(out)
         summary_md = (out / "summary.md").read_text()
+        failed = failures(out)
     rows = [*report.summary["objects"], report.summary["all"]]
 
     def pct(x):
@@ -76,10 +102,13 @@ def main() -> None:
               str(r["failed"]), r["failure"] or ""] for r in rows]
     print_table(["object", "proposals held", "rate", "answers hold", "rate", "failed",
                  "most common failure"], table)
+    for f in failed:
+        print(f"{f['key']}: {'; '.join(f['reasons'])}")
     write_json("user_batch", {
         "machine": machine(), "wall_s": wall, "settings": settings.to_json(),
         "summary": report.summary, "summary_md": summary_md,
         "meshes": {name: {"scale": s} for name, s in MESHES.items()},
+        "failures": failed, "load_average_after": list(os.getloadavg()),
     })
 
 
