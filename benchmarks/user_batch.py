@@ -32,6 +32,7 @@ from common import machine, print_table, write_json
 
 from handgrasp.experiments.batch import BatchSettings, discover_objects, run_batch
 from handgrasp.experiments.batch.settings import with_scales
+from handgrasp.planning.settings import ProposalSettings
 
 #: pybullet_data's meshes and the scale that makes each hand-sized: the duck's and random 000's
 #: URDFs scale them by 0.05 and 0.015 (8 x 7.7 x 5.8 cm, 9 x 12 x 3.2 cm); the bunny to
@@ -109,6 +110,7 @@ def main() -> None:
         "summary": report.summary, "summary_md": summary_md,
         "meshes": {name: {"scale": s} for name, s in MESHES.items()},
         "failures": failed, "load_average_after": list(os.getloadavg()),
+        "screen_margin": ProposalSettings().screen_margin,
     })
 
 

@@ -57,7 +57,9 @@ class ProposalSettings:
     overlap rules are the verdict's. A search answers a posture that the screening did not
     test, and a set that holds by a hair at the postures it tested fails at some of those
     (the pybullet batch: every failing answer failed a push by turning the object past 15°,
-    most by 0.1-1.7°; benchmarks/user_batch.py)."""
+    most by 0.1-1.7°). On that batch (benchmarks/user_batch.py) the margin raised the answers
+    that hold from 45 of 52 to 45 of 48, but not the grasps that hold (45 of 60 both): one
+    object lost its only set, and the proposer took twice as long (README)."""
     search_noise: float = 0.1
     """σ_n of the reward noise of the searches whose answers the screening tests, given a
     search method (the noise of the paper's Fig. 8, and ``batch``'s default)."""
