@@ -1,19 +1,23 @@
-"""The documents of the experiment commands (docs/formats.md): what ``reproduce`` (summary.json),
-``compare`` (compare.json) and ``batch`` (run.json) write, on tiny budgets, validates against
-its schema and reads back through its owner; a document with a field missing or of the wrong
-type fails validation, and its owner's reader refuses what it cannot read."""
+"""The documents of the experiment commands and of the URDF export (docs/formats.md): what
+``reproduce`` (summary.json), ``compare`` (compare.json), ``batch`` (run.json) and ``export
+--grasp --format urdf`` (the joint positions) write, on tiny budgets, validates against its
+schema and reads back through its owner; a document with a field missing or of the wrong type
+fails validation, and its owner's reader refuses what it cannot read."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from schemas import errors, validate
 
+from handgrasp import Hand
 from handgrasp.cli import main
 from handgrasp.experiments.batch.run_file import RUN_FORMAT, read_run
 from handgrasp.experiments.compare_file import COMPARE_FORMAT, read_compare
 from handgrasp.experiments.summary_file import SUMMARY_FORMAT, read_summary
+from handgrasp.hand.export import JOINTS_FORMAT, read_joints
 from handgrasp.util.validation import InputError
 
 
@@ -37,11 +41,20 @@ def written(tmp_path_factory):
         folder = root / kind
         assert main([*argv, "--out", str(folder), "--quiet"]) == 0, kind
         out[kind] = (folder / name, json.loads((folder / name).read_text()))
+    result = root / "ball.json"
+    assert main(["solve", "--scenario", "ball", "--steps", "30", "--out", str(result),
+                 "--quiet"]) == 0
+    urdf = root / "joints" / "grasp.urdf"
+    assert main(["export", "--format", "urdf", "--grasp", str(result), "--out", str(urdf)]) == 0
+    out["joints"] = (urdf.parent / "grasp_grasp.json",
+                     json.loads((urdf.parent / "grasp_grasp.json").read_text()))
     return out
 
 
-READERS = {"summary": read_summary, "compare": read_compare, "run": lambda p: read_run(p)[0]}
-FORMATS = {"summary": SUMMARY_FORMAT, "compare": COMPARE_FORMAT, "run": RUN_FORMAT}
+READERS = {"summary": read_summary, "compare": read_compare, "run": lambda p: read_run(p)[0],
+           "joints": read_joints}
+FORMATS = {"summary": SUMMARY_FORMAT, "compare": COMPARE_FORMAT, "run": RUN_FORMAT,
+           "joints": JOINTS_FORMAT}
 
 
 @pytest.mark.parametrize("kind", list(READERS))
@@ -69,6 +82,18 @@ def test_the_comparison_holds_every_run_and_a_row_per_method_and_noise(written):
     assert all(r["final_objective_m"] >= r["final_error_m"] for r in doc["runs"])  # the ball
 
 
+def test_the_joint_positions_are_the_results_qpos_by_name(written):
+    from handgrasp.hand.export import joint_names
+    from handgrasp.scenarios.result_file import angles_of, pose_of, read_result
+
+    _, doc = written["joints"]
+    res = read_result(written["joints"][0].parent.parent / "ball.json")
+    qpos = np.r_[pose_of(res), angles_of(res["joint_angles_deg"]).ravel()]
+    assert list(doc["joint_positions"]) == joint_names(Hand())
+    assert np.array_equal(list(doc["joint_positions"].values()), qpos)
+    assert doc["urdf"] == "grasp.urdf"
+
+
 def test_the_run_file_holds_the_settings_and_a_finished_invocation(written):
     _, doc = written["run"]
     assert doc["settings"]["fingers"] == ["thumb", "index"]
@@ -82,7 +107,8 @@ DELETE = object()
 
 
 def _changed(doc: dict, path: tuple[str | int, ...], value: object) -> dict:
-    """A copy of ``doc`` with the field at ``path`` set to ``value`` (or deleted)."""
+    """A copy of ``doc`` with the field at ``path`` set to ``value`` (a function: of the field's
+    value), or deleted."""
     doc = json.loads(json.dumps(doc))
     node = doc
     for key in path[:-1]:
@@ -90,7 +116,7 @@ def _changed(doc: dict, path: tuple[str | int, ...], value: object) -> dict:
     if value is DELETE:
         del node[path[-1]]
     else:
-        node[path[-1]] = value
+        node[path[-1]] = value(node[path[-1]]) if callable(value) else value
     return doc
 
 
@@ -131,6 +157,15 @@ BROKEN = {
         (("invocations", 0, "workers"), 0, "less than the minimum of 1"),
         (("format",), "handgrasp-batch/2", "'handgrasp-batch/1' was expected"),
     ],
+    "joints": [
+        (("joint_positions",), DELETE, "'joint_positions' is a required"),
+        (("joint_positions", "thumb_4"), DELETE, "does not have enough properties"),
+        (("joint_positions", "wrist_x"), "0.1", "not of type 'number'"),
+        (("joint_positions",), lambda joints: {"pinky_1" if k == "thumb_4" else k: v
+                                               for k, v in joints.items()}, "does not match"),
+        (("hand",), {"length_m": 0.19}, "'breadth_m' is a required"),
+        (("format",), "handgrasp.joints/1", "'handgrasp.joints/2' was expected"),
+    ],
 }
 
 
@@ -154,7 +189,8 @@ def test_a_killed_invocation_still_validates(written):
 @pytest.mark.parametrize("kind", list(READERS))
 def test_the_readers_refuse_what_they_cannot_read(written, tmp_path, kind):
     path, doc = written[kind]
-    required = {"summary": "noise_levels", "compare": "runs", "run": "settings"}[kind]
+    required = {"summary": "noise_levels", "compare": "runs", "run": "settings",
+                "joints": "joint_positions"}[kind]
     for bad, needle in ((_changed(doc, (required,), DELETE),
                          required if kind != "run" else "cannot read"),
                         (_changed(doc, ("format",), "handgrasp.other/9"), "format"),

@@ -179,12 +179,8 @@ def test_the_documented_ranks_are_the_ones_the_imports_give():
 # ------------------------------------------------------------------ what every module keeps to
 #: Functions longer than 60 lines and modules longer than 350, each with the reason it stays.
 LONG_FUNCTIONS = {
-    "hcnn/robust.py::run_robust_trials": "the robust search's epochs, with issue 22's early "
-    "stop to come",
-    "hcnn/solid.py::SolidGraspEvaluator._choose": "the collision-aware expert choice, one "
-    "pass of the hot path (issue 22's kernels)",
-    "objects/segments.py::min_convex": "the capsule query's convex core, one vectorised pass "
-    "(issue 22's kernels)",
+    "hcnn/robust.py::run_robust_trials": "its 26-line docstring and the two phases in order "
+    "(63 lines when split into buffers, stop rule and results, which take robust.py past 350)",
 }
 LONG_MODULES: dict[str, str] = {}
 MAX_FUNCTION_LINES, MAX_MODULE_LINES = 60, 350

@@ -109,7 +109,7 @@ def _grasp_result(args: argparse.Namespace) -> dict:
 
 def _grasp_urdf(args: argparse.Namespace) -> int:
     """The hand and the object as URDF, and the grasp's joint positions as JSON."""
-    from ..hand.export import joint_names, qpos_of
+    from ..hand.export import joints_document
     from ..hand.mjcf import to_text
     from ..hand.urdf import add_object_link, urdf_tree
     from ..objects import load_object
@@ -122,12 +122,11 @@ def _grasp_urdf(args: argparse.Namespace) -> int:
     mesh_file, joints_file = f"{stem}_object.stl", f"{stem}_grasp.json"
     robot = urdf_tree(hand)
     add_object_link(robot, mesh_file)
-    qpos = qpos_of(pose_of(doc), angles_of(doc["joint_angles_deg"]))
+    joints = joints_document(hand, args.out.name, pose_of(doc),
+                             angles_of(doc["joint_angles_deg"]))
     with atomic_path(folder / mesh_file, suffix=".stl") as tmp:
         tmp.write_bytes(surface.export(file_type="stl"))
-    write_json_atomic(folder / joints_file, {
-        "urdf": args.out.name, "hand": hand.to_dict(),
-        "joint_positions": dict(zip(joint_names(hand), qpos.tolist(), strict=True))})
+    write_json_atomic(folder / joints_file, joints)
     write_text_atomic(args.out, '<?xml version="1.0"?>\n' + to_text(robot))
     print(f"wrote the grasp as URDF {args.out} (with {mesh_file} and the joint positions in "
           f"{joints_file})")

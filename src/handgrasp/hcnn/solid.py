@@ -41,6 +41,7 @@ from ..objects.shape import Shape
 from ..scenarios import Scenario
 from ..util.rotations import matrix_from_euler_xyz
 from ..util.validation import nonnegative_float
+from .expert_choice import closest_experts, expert_postures, first_least, least_idle
 from .seams import SearchIK
 
 Array = NDArray[np.float64]
@@ -229,13 +230,7 @@ class SolidGraspEvaluator:
         w_pen = self.weights.penetration
         err = errk.reshape(5, K, n)
         # 1. the closest expert of every involved finger, and every idle posture
-        e0 = err[:, 0].copy()
-        k0 = np.zeros((5, n), dtype=np.intp)
-        for k in range(1, K):  # the first least error
-            closer = err[:, k] < e0
-            np.copyto(e0, err[:, k], where=closer)
-            k0[closer] = k
-        e0, k0 = e0.reshape(-1), k0.reshape(-1)
+        e0, k0 = closest_experts(err)
         finger = np.repeat(np.arange(5), n)
         pose = np.tile(np.arange(n), 5)
         every_finger = bool(self.involved.all())
@@ -244,8 +239,7 @@ class SolidGraspEvaluator:
             cell, rows = np.arange(5 * n), slice(None)
         else:
             cell = rows = np.flatnonzero(self.involved[finger] & np.isfinite(e0))
-        base = ((finger[cell] * K + k0[cell]) * 4) * n + pose[cell]  # joint 0 of each choice
-        qs = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])  # (4, M)
+        qs = expert_postures(qk, finger[cell], k0[cell], pose[cell])  # (4, M)
         c = len(self.idle)
         if every_finger:
             d, d_palm = self._finger_depths(roots, None if all_cells else cell, qs, palm)
@@ -255,11 +249,7 @@ class SolidGraspEvaluator:
             d, d_palm = self._finger_depths(roots, np.concatenate([cell, np.tile(idle_cell, c)]),
                                             np.concatenate([qs, qs_idle], axis=1), palm)
             d, d_idle = d[:, :len(cell)], d[:, len(cell):]
-            # idle fingers: the fixed posture (of C) that penetrates least
-            pick = np.argmin(d_idle.sum(0).reshape(c, -1), axis=0)
-            m = np.arange(idle_cell.size)
-            q[:, idle_cell] = qs_idle.reshape(4, c, -1)[:, pick, m]
-            depth[:, idle_cell] = d_idle.reshape(3, c, -1)[:, pick, m]
+            least_idle(idle_cell, qs_idle, d_idle, c, q, depth)
         best = e0[rows] + w_pen * d.sum(0)
         q[:, rows] = qs
         contact[rows] = e0[rows]
@@ -275,8 +265,7 @@ class SolidGraspEvaluator:
             return d_palm
         k, col = np.divmod(flat, cell.size)
         c2 = cell[col]
-        base = ((finger[c2] * K + k) * 4) * n + pose[c2]
-        qs2 = np.stack([qk.reshape(-1).take(base + j * n) for j in range(4)])
+        qs2 = expert_postures(qk, finger[c2], k, pose[c2])
         d2, _ = self._finger_depths(roots, c2, qs2, bar=(best[col] - rest.reshape(-1)[flat])
                                     / w_pen)
         cost = np.full(rest.size, np.inf)
@@ -284,14 +273,7 @@ class SolidGraspEvaluator:
         slot = np.full(rest.size, -1)
         slot[flat] = np.arange(flat.size)
         cost, slot = cost.reshape(K, -1), slot.reshape(K, -1)
-        # in increasing contact error, the first least cost wins: least (cost, error, expert)
-        best_err = e0[rows]
-        pick = np.full(cell.size, -1)
-        for j in range(K):
-            win = (cost[j] < best) | ((cost[j] == best) & (rest[j] < best_err))
-            np.copyto(best, cost[j], where=win)
-            np.copyto(best_err, rest[j], where=win)
-            np.copyto(pick, slot[j], where=win)
+        pick = first_least(cost, rest, slot, best, e0[rows])
         won = np.flatnonzero(pick >= 0)
         j = pick[won]
         q[:, cell[won]] = qs2.take(j, axis=1)

@@ -75,6 +75,18 @@ def origin_segment_distance(a: Array, u: Array) -> Array:
     return np.sqrt((p * p).sum(0))
 
 
+def _open_brackets(open_: NDArray[np.intp], f0: Array, f1: Array, s0: Array, s1: Array,
+                   least: Array, radius: Array, dtype: np.dtype) -> Array:
+    """The state of the open segments ``open_`` of :func:`min_convex`, one column each: the
+    bracket's ends (t, f, slope at t = 0, then at t = 1), the least f found and the radius,
+    (8, M) of ``dtype``."""
+    state = np.empty((8, open_.size), dtype)
+    state[0], state[3] = 0.0, 1.0
+    state[1], state[2], state[4], state[5] = f0[open_], s0[open_], f1[open_], s1[open_]
+    state[6], state[7] = least[open_], radius[open_]
+    return state
+
+
 def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = CONVEX_TOL_M,
                steps: int = CONVEX_STEPS) -> Array:
     """``min_t f`` over segments ``a + t u`` for f convex along them; see the module notes.
@@ -105,13 +117,9 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
     open_ = np.flatnonzero((s0 < 0.0) & (s1 > 0.0))  # else the minimum is at an end
     if open_.size == 0:
         return out
-    # the state of the open segments, one row each: the bracket's ends (t, f, slope), the least
-    # f found and the radius; a segment settles once its bound reaches its radius or its least
-    # value, and its answer is kept from then on (it depends on its own steps only)
-    state = np.empty((8, open_.size), a.dtype)
-    state[0], state[3] = 0.0, 1.0
-    state[1], state[2], state[4], state[5] = f0[open_], s0[open_], f1[open_], s1[open_]
-    state[6], state[7] = out[open_], radius[open_]
+    # a segment settles once its bound reaches its radius or its least value, and its answer
+    # is kept from then on (it depends on its own steps only)
+    state = _open_brackets(open_, f0, f1, s0, s1, out, radius, a.dtype)
     seg = np.concatenate([a, u]).take(open_, axis=1)  # (6, M): a, u
     for step in range(steps + 1):
         lo, f_lo, s_lo, hi, f_hi, s_hi, best, r = state
@@ -131,17 +139,24 @@ def min_convex(f_slope: FSlope, a: Array, u: Array, radius: Array, tol: float = 
             keep = np.flatnonzero(go)  # the segments still open go on
             open_, state, seg, t = open_[keep], state.take(keep, axis=1), seg.take(keep,
                                                                                axis=1), t[keep]
-            lo, f_lo, s_lo, hi, f_hi, s_hi, best, r = state
-        margin = 0.01 * (hi - lo)
-        t = np.minimum(np.maximum(t, lo + margin), hi - margin)
-        new = np.empty((3, t.size), a.dtype)
-        new[0] = t
-        new[1], new[2] = f_slope(seg[:3] + t * seg[3:], seg[3:])
-        np.minimum(best, new[1], out=best)
-        rising = new[2] > 0.0  # the minimum lies in [lo, t]; else in [t, hi]
-        np.copyto(state[3:6], new, where=rising)
-        np.copyto(state[0:3], new, where=~rising)
+        _tangent_step(f_slope, seg, state, t)
     return out
+
+
+def _tangent_step(f_slope: FSlope, seg: Array, state: Array, t: Array) -> None:
+    """One step of :func:`min_convex` on its open segments, in place on ``state``: f and its
+    slope at ``t`` (kept 1 % of the bracket inside it), the least f updated, and the bracket
+    narrowed to the side where the minimum lies."""
+    lo, hi, best = state[0], state[3], state[6]
+    margin = 0.01 * (hi - lo)
+    t = np.minimum(np.maximum(t, lo + margin), hi - margin)
+    new = np.empty((3, t.size), state.dtype)
+    new[0] = t
+    new[1], new[2] = f_slope(seg[:3] + t * seg[3:], seg[3:])
+    np.minimum(best, new[1], out=best)
+    rising = new[2] > 0.0  # the minimum lies in [lo, t]; else in [t, hi]
+    np.copyto(state[3:6], new, where=rising)
+    np.copyto(state[0:3], new, where=~rising)
 
 
 def _tangent_steps(f_slope: FSlope, a: Array, u: Array, lo: Array, hi: Array, f_lo: Array,
