@@ -29,6 +29,7 @@ records.
     python benchmarks/batch.py [--repeats 3] [--contacts 4] [--seeds 16] [--steps 2000 1000]
                                [--method robust] [--mug] [--verify-ab 8] [--no-reference]
                                [--name batch]
+    python benchmarks/batch.py --scenarios-only 4   # verify_ab on the built-in objects' answers
 
 Writes benchmarks/results/batch.json (batch_mug.json with ``--mug``; ``--name`` another name).
 """
@@ -149,6 +150,32 @@ def verify_ab(docs: dict[str, list[dict]], rounds: int = 2) -> dict[str, dict]:
     return out
 
 
+def scenario_ab(seeds: int) -> None:
+    """``verify_ab`` on the answers of the built-in object scenarios (srv, 2000 steps,
+    σ_n 0.1, seeds 0..seeds-1; the mug among them), without a batch: writes
+    batch_verify_scenarios.json."""
+    from handgrasp import FingerIK, Hand
+    from handgrasp.experiments.results import trial_result
+    from handgrasp.hcnn import GraspEvaluator, SearchSettings, run_trials
+    from handgrasp.scenarios import get_scenario
+
+    ik, docs, load0 = FingerIK.default(Hand()), {}, os.getloadavg()
+    for name in ("paper-block-solid", "can", "ball", "mug"):
+        sc = get_scenario(name)
+        ev = GraspEvaluator.for_scenario(ik.hand, ik, sc)
+        res = run_trials(ev, sc.bounds, list(range(seeds)), [0.1] * seeds,
+                         SearchSettings(steps=2000))
+        docs[name] = [trial_result(ik.hand, sc, res, s, ev, history=False)
+                      for s in range(seeds)]
+    ab = verify_ab(docs)
+    table = print_table(["scenario", "answers", "verify s reference", "verify s default",
+                         "ratio"], [[k, v["grasps"], v["reference_s"], v["default_s"],
+                                     v["ratio"]] for k, v in ab.items()])
+    print("wrote", write_json("batch_verify_scenarios", {
+        "machine": machine(), "load_average_before_after": [load0, os.getloadavg()],
+        "verify_ab": ab, "table_md": table, "time": time.strftime("%Y-%m-%dT%H:%M:%S")}))
+
+
 def objects_folder(root: Path, mug: bool) -> Path:
     from handgrasp.objects import asset_path
 
@@ -246,7 +273,11 @@ def main() -> None:
     parser.add_argument("--name", help="the results file's name (default: batch, batch_mug)")
     parser.add_argument("--no-reference", action="store_true",
                         help="skip the reference hold path's batch runs")
+    parser.add_argument("--scenarios-only", type=int, metavar="SEEDS",
+                        help="only verify_ab on the built-in object scenarios' answers")
     args = parser.parse_args()
+    if args.scenarios_only:
+        return scenario_ab(args.scenarios_only)
     backends = BACKENDS if args.no_reference else (BACKENDS[0], REFERENCE) + BACKENDS[1:]
 
     os.environ.setdefault("HANDGRASP_CACHE_DIR", tempfile.mkdtemp(prefix="handgrasp-cache-"))

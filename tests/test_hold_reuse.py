@@ -26,6 +26,7 @@ from handgrasp.physics.hold_scene import (
     place_hand,
 )
 from handgrasp.scenarios import get_scenario
+from handgrasp.util.validation import InputError
 
 mujoco = pytest.importorskip("mujoco")
 SETTINGS = HoldSettings()
@@ -280,3 +281,21 @@ def test_the_model_key_keeps_every_digit_of_an_array_in_the_document():
     assert str(spec["pose"]["position_m"]) == str(other["pose"]["position_m"])
     assert model_key(HAND, spec, Path("."), SETTINGS, None) != \
         model_key(HAND, other, Path("."), SETTINGS, None)
+
+
+def test_a_mesh_object_is_loaded_once_per_process(monkeypatch):
+    import handgrasp.objects as objects
+    from handgrasp.physics import verify as verify_module
+
+    mug, ball = get_scenario("mug").object_json(), get_scenario("ball").object_json()
+    calls = []
+    real = objects.load_object
+    monkeypatch.setattr(objects, "load_object", lambda *a, **k: calls.append(a) or real(*a, **k))
+    monkeypatch.setattr(verify_module, "_SHAPES", type(verify_module._SHAPES)())
+    first = verify_module.loaded_object(mug, Path("."))
+    assert verify_module.loaded_object(dict(mug), Path(".")) is first and len(calls) == 1
+    verify_module.loaded_object(ball, Path("."))
+    verify_module.loaded_object(ball, Path("."))
+    assert len(calls) == 3  # primitives are built every time
+    with pytest.raises(InputError):
+        verify_module.loaded_object({"shape": "mesh"}, Path("."))

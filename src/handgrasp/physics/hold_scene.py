@@ -123,17 +123,24 @@ def _listed(value: object) -> object:
     return np.asarray(value).tolist()
 
 
-def model_key(hand: Hand, spec: dict[str, object], base_dir: Path, settings: HoldSettings,
-               cache_dir: Path | None) -> tuple:
-    """What a compiled hold model depends on (a mesh file by its path, size and time)."""
+def object_key(spec: dict[str, object], base_dir: Path) -> tuple[str, tuple]:
+    """What an object document describes: the document, and a mesh file by its resolved path,
+    size and modification time."""
     stamp: tuple = ()
     if spec.get("shape") == "mesh":
         path = Path(str(spec["path"]))
         path = (path if path.is_absolute() else Path(base_dir) / path).resolve()
         st = path.stat() if path.is_file() else None
         stamp = (str(path),) + (() if st is None else (st.st_size, st.st_mtime_ns))
-    return (hand, json.dumps(spec, sort_keys=True, default=_listed), stamp, settings.mass_kg,
-            settings.contact, settings.actuators, settings.timestep_s,
+    return json.dumps(spec, sort_keys=True, default=_listed), stamp
+
+
+def model_key(hand: Hand, spec: dict[str, object], base_dir: Path, settings: HoldSettings,
+              cache_dir: Path | None) -> tuple:
+    """What a compiled hold model depends on: the hand, the object (:func:`object_key`), the
+    settings the model holds and the convex parts' cache."""
+    return (hand, *object_key(spec, base_dir), settings.mass_kg, settings.contact,
+            settings.actuators, settings.timestep_s,
             None if cache_dir is None else str(cache_dir))
 
 

@@ -11,8 +11,10 @@ from __future__ import annotations
 
 import threading
 from collections import OrderedDict
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TypeVar
 
 import numpy as np
 from numpy.typing import NDArray
@@ -28,9 +30,12 @@ from .dexgraspbench import DexGraspBenchSettings
 from .dexgraspbench_report import POSES, dexgraspbench_report
 from .hold import HoldSettings, hold_test
 from .hold_report import HoldReport
+from .hold_scene import object_key
 from .quality import Quality, grasp_quality
 from .report import FORMAT, report_document
 from .squeeze import squeeze_normals
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -95,16 +100,51 @@ class HoldCase:
     cache_dir: Path | None = None
 
 
+#: Mesh objects a process keeps loaded (their signed-distance grids read once).
+SHAPE_CACHE_SIZE = 4
+_SHAPES: OrderedDict[tuple, Shape] = OrderedDict()
+#: The lock of this module's caches: the threads of one process (a Dask worker's) share them.
+_CACHE_LOCK = threading.Lock()
+
+
+def _cached(cache: OrderedDict, key: Hashable, size: int, make: Callable[[], T]) -> T:
+    """``cache[key]``, made by ``make()`` when missing; the ``size`` most recently used
+    kept."""
+    with _CACHE_LOCK:
+        value = cache.get(key)
+    if value is None:
+        value = make()
+    with _CACHE_LOCK:
+        cache[key] = value
+        cache.move_to_end(key)
+        while len(cache) > size:
+            cache.popitem(last=False)
+    return value
+
+
+def loaded_object(spec: object, base_dir: Path, cache_dir: Path | None = None) -> Shape:
+    """:func:`~handgrasp.objects.load_object`, once per process for a mesh object (the last
+    :data:`SHAPE_CACHE_SIZE` kept: the mug's grid takes some 30 ms to read from the disk
+    cache); primitives are built every time."""
+    from ..objects import load_object
+
+    if not (isinstance(spec, dict) and spec.get("shape") == "mesh"
+            and isinstance(spec.get("path"), str)):
+        return load_object(spec, base_dir, cache_dir)
+    key = (*object_key(spec, base_dir), str(base_dir), None if cache_dir is None
+           else str(cache_dir))
+    return _cached(_SHAPES, key, SHAPE_CACHE_SIZE,
+                   lambda: load_object(spec, base_dir, cache_dir))
+
+
 def case_of(doc: dict[str, object], base_dir: Path, cache_dir: Path | None = None) -> HoldCase:
     """The :class:`HoldCase` of a checked result document with an object."""
     if not doc.get("object"):
         raise InputError("the result has no object to verify against (solve a contacts file "
                          "with an 'object', or a scenario with one)")
-    from ..objects import load_object
-
     hand = hand_of(doc)
     pose, q = pose_of(doc), angles_of(doc["joint_angles_deg"])
-    shape = load_object(doc["object"], base_dir, cache_dir)
+    shape = loaded_object(doc["object"], base_dir, cache_dir)
     contacts, normals, fingers = contacts_of(doc)
     if normals is None:
         normals = shape.normal(contacts)
@@ -176,7 +216,6 @@ def _quality_json(q: Quality, friction: float, scale: float, **extra: object) ->
 #: planned contacts, friction and centre of mass, so their planned quality is one hull.
 PLANNED_CACHE_SIZE = 64
 _PLANNED: OrderedDict[bytes, Quality] = OrderedDict()
-_PLANNED_LOCK = threading.Lock()
 
 
 def planned_contact_quality(points: NDArray, normals: NDArray, friction: float,
@@ -187,16 +226,8 @@ def planned_contact_quality(points: NDArray, normals: NDArray, friction: float,
     arrays = [np.ascontiguousarray(a, float) for a in (points, normals, centre)]
     key = b"|".join([str(arrays[0].shape).encode(), *(a.tobytes() for a in arrays),
                      np.array([friction, scale], float).tobytes()])
-    with _PLANNED_LOCK:
-        q = _PLANNED.get(key)
-    if q is None:
-        q = contact_quality(arrays[0], arrays[1], friction, arrays[2], scale)
-    with _PLANNED_LOCK:  # threads of one process (a Dask worker's) share the cache
-        _PLANNED[key] = q
-        _PLANNED.move_to_end(key)
-        while len(_PLANNED) > PLANNED_CACHE_SIZE:
-            _PLANNED.popitem(last=False)
-    return q
+    return _cached(_PLANNED, key, PLANNED_CACHE_SIZE,
+                   lambda: contact_quality(arrays[0], arrays[1], friction, arrays[2], scale))
 
 
 def planned_quality(case: HoldCase, friction: float, com: NDArray) -> dict[str, object]:
