@@ -15,8 +15,8 @@ of ``workers x wall`` is the pool's own cost (starting workers, handing out task
 where a worker waits for the last task).
 
 The hold test's reference path (issue 22: the scene compiled from XML for every test and
-one ``mj_step`` call a step, ``hold_test(reuse_model=False, rollout=False)``, and the planned
-quality's hull for every grasp) runs as one more
+one ``mj_step`` call a step, ``hold_test(reuse_model=False, rollout=False)``, the planned
+quality's hull and a mesh object's loading for every grasp) runs as one more
 backend, ``local x1 reference``, in this process, in turn with the others (the proposals'
 screening and ``verify`` both take it). ``--verify-ab N`` then times ``verify`` on N of the
 batch's answers per object, the reference and the default path alternating in this process
@@ -66,8 +66,9 @@ REFERENCE = ("local", 1, "reference")
 @contextmanager
 def hold_path(reference: bool):
     """The hold test of this process's screening and ``verify``: the reference path (the
-    scene compiled from XML, one mj_step call a step, the planned quality's hull computed for
-    every grasp: the code before issue 22's change) or the default."""
+    scene compiled from XML, one mj_step call a step, the planned quality's hull computed and
+    a mesh object loaded for every grasp: the code before issue 22's change) or the
+    default."""
     import handgrasp.physics.verify as verify_module
     import handgrasp.planning.screening as screening_module
     from handgrasp.physics.hold import hold_test
@@ -75,15 +76,18 @@ def hold_path(reference: bool):
     if not reference:
         yield
         return
-    cached = verify_module.planned_contact_quality
+    from handgrasp.objects import load_object
+
+    cached = verify_module.planned_contact_quality, verify_module.loaded_object
     slow = partial(hold_test, reuse_model=False, rollout=False)
     verify_module.hold_test = screening_module.hold_test = slow
     verify_module.planned_contact_quality = verify_module.contact_quality
+    verify_module.loaded_object = load_object
     try:
         yield
     finally:
         verify_module.hold_test = screening_module.hold_test = hold_test
-        verify_module.planned_contact_quality = cached
+        verify_module.planned_contact_quality, verify_module.loaded_object = cached
 
 
 #: The parts of a verify that ``verify_ab`` times: (module, function, label).
