@@ -260,3 +260,17 @@ def test_simplified_keeps_a_closed_ball_closed_and_close():
     # qslim stops at a closed tetrahedron
     v, f = decompose.simplified(np.asarray(ball.vertices), np.asarray(ball.faces), 1)
     assert len(f) == 4 and trimesh.Trimesh(v, f, process=False).is_watertight
+
+
+def test_the_shipped_mug_keeps_its_parts(tmp_path, coacd_calls):
+    """The mug's shipped decomposition (made with SHIPPED_SETTINGS) is still the one used, so
+    its hold verdicts do not move with the intake's lighter settings."""
+    from handgrasp.objects.assets import asset_path
+    from handgrasp.physics.scene import CONVEX_THRESHOLD
+
+    mug = asset_path("mug.obj")
+    parts = convex_parts_of_file(mug, threshold=CONVEX_THRESHOLD, cache_dir=tmp_path / "c")
+    assert coacd_calls == [] and not (tmp_path / "c").exists()
+    with np.load(shipped_parts_path(mug)) as data:
+        assert len(parts) == len(data["vertex_counts"])
+    assert decompose.COACD_SETTINGS != decompose.SHIPPED_SETTINGS
