@@ -79,20 +79,23 @@ def broadcast_partner(shape):
     return partner[1:] if len(partner) > 1 else partner
 
 
-def reference_result(name: str, tmp_path):
-    """A result document of a built-in scenario at its reference posture: a 20-step solve's
-    document with the scenario's reference pose and joint angles (its fingertips and errors
-    stay the solve's)."""
+def reference_result(name, tmp_path):
+    """A result document of a built-in scenario (a name) or a contacts file (a Path) at its
+    reference posture: a 20-step solve's document with the scenario's reference pose and joint
+    angles (its fingertips and errors stay the solve's)."""
     import json
+    from pathlib import Path
 
     from handgrasp.cli import main
     from handgrasp.hand.documents import posture_json
     from handgrasp.scenarios import get_scenario
+    from handgrasp.scenarios.contacts_file import load_contacts
 
-    out = tmp_path / f"{name}_solve.json"
-    assert main(["solve", "--scenario", name, "--steps", "20", "--out", str(out),
-                 "--quiet"]) == 0
+    is_file = isinstance(name, Path)
+    out = tmp_path / f"{name.stem if is_file else name}_solve.json"
+    source = ["--contacts", str(name)] if is_file else ["--scenario", name]
+    assert main(["solve", *source, "--steps", "20", "--out", str(out), "--quiet"]) == 0
     doc = json.loads(out.read_text())
-    sc = get_scenario(name)
+    sc = load_contacts(name) if is_file else get_scenario(name)
     doc.update(posture_json(sc.reference_pose, sc.reference_q))
     return doc

@@ -20,14 +20,20 @@ from handgrasp.physics.dexgraspbench import (
     dexgraspbench_scene,
 )
 from handgrasp.scenarios import get_scenario
+from handgrasp.scenarios.contacts_file import load_contacts
 
 mujoco = pytest.importorskip("mujoco")
 HAND = Hand()
 S = DexGraspBenchSettings()
 
 
+#: The mug scenario of version 0.2 (its index inside the cup's wall): a grasp whose x1.1
+#: squeeze turns the mug past 15°.
+MUG_V02 = Path(__file__).parent / "data" / "mug_v02.json"
+
+
 def _hold(name, pose=None, q=None, settings=S, **kw):
-    sc = get_scenario(name)
+    sc = load_contacts(name) if isinstance(name, Path) else get_scenario(name)
     pose = sc.reference_pose if pose is None else pose
     q = sc.reference_q if q is None else q
     return dexgraspbench_hold(HAND, pose, q, sc.object_json(), Path("."), settings, **kw)
@@ -105,14 +111,14 @@ def test_deep_pregrasp_penetration_fails_outright():
 
 
 def test_a_grasp_that_turns_the_object_fails_by_rotation_alone():
-    """The mug's reference: the x1.1 squeeze turns the mug by about 22° while it stays
-    within 2 cm: the 15° rule fails it, and only that rule."""
-    r = _hold("mug", stop_early=True)
+    """Version 0.2's mug reference: the x1.1 squeeze turns the mug by about 22° while it
+    stays within 2 cm: the 15° rule fails it, and only that rule."""
+    r = _hold(MUG_V02, stop_early=True)
     assert not r["passed"]
     assert r["reasons"][0].startswith("push -x: turned")
     assert r["directions"][0]["displacement_m"] < 0.05
     assert r["squeeze"]["rotation_deg"] > 15
-    lax = _hold("mug", settings=replace(S, max_rotation_deg=40.0), stop_early=True)
+    lax = _hold(MUG_V02, settings=replace(S, max_rotation_deg=40.0), stop_early=True)
     assert lax["passed"], lax["reasons"]
 
 
@@ -158,7 +164,7 @@ def test_verify_protocol_on_the_command_line(tmp_path, capsys):
 
 
 def test_our_own_poses_keep_the_pregrasp_clear_of_the_mug(tmp_path):
-    """The mug's reference hooks the index through the handle: DexGraspBench's x0.9
+    """Version 0.2's mug reference hooks the index through the handle: DexGraspBench's x0.9
     pre-grasp drives its proximal phalanx 2-4 mm into the handle, and resolving that turns
     the 100 g mug past 15° before the pushes. Our own poses back the pads off only as far as
     nothing goes deeper than the grasp itself, and press along the normals: it passes."""
@@ -168,19 +174,19 @@ def test_our_own_poses_keep_the_pregrasp_clear_of_the_mug(tmp_path):
     from handgrasp.physics.grip import press_targets
     from handgrasp.scenarios.result_file import angles_of
 
-    doc = reference_result("mug", tmp_path)
-    scaled = dexgraspbench_report(doc, Path("."), {}, poses="scale")
-    ours = dexgraspbench_report(doc, Path("."), {}, poses="normals")
+    doc = reference_result(MUG_V02, tmp_path)
+    scaled = dexgraspbench_report(doc, tmp_path, {}, poses="scale")
+    ours = dexgraspbench_report(doc, tmp_path, {}, poses="normals")
     assert ours["poses"] == "normals" and scaled["poses"] == "scale"
     assert scaled["penetration_m"]["pregrasp"] > 0.002 and not scaled["hold"]["passed"]
     assert ours["penetration_m"]["pregrasp"] < 0.001
     assert ours["hold"]["passed"], ours["hold"]["reasons"]
     # the squeeze presses 3 N per touching pad: its targets go beyond the grasp, the
     # backed-off pre-grasp not past it
-    pre, squeeze = normal_poses(doc, Path("."))
+    pre, squeeze = normal_poses(doc, tmp_path)
     q = angles_of(doc["joint_angles_deg"])
     assert np.abs(squeeze - q).max() > np.deg2rad(1)
-    squeeze_3n, _ = press_targets(doc, Path("."), 3.0)
+    squeeze_3n, _ = press_targets(doc, tmp_path, 3.0)
     assert_close(squeeze, squeeze_3n, atol=0)
     with pytest.raises(ValueError, match="poses"):
-        dexgraspbench_report(doc, Path("."), {}, poses="wide")
+        dexgraspbench_report(doc, tmp_path, {}, poses="wide")
