@@ -3,7 +3,7 @@
 The can, the ball and the mug take the contact proposer's best set by ε for all five fingers
 (:func:`design_proposed`): what ``handgrasp contacts --object OBJECT --fingers
 thumb,index,middle,ring,little --count 10 --seed 0`` writes first, screened in MuJoCo at its
-posture and at postures the finger IK reaches near it, with the joint angles solved again so
+posture and at the default method's answers from it, with the joint angles solved again so
 that the pads reach the contacts exactly, and the proposer's bounds about that posture. Until
 0.3 they had contacts from a least-squares posture with every pad in a band below the rim
 (Table I's bounds shifted to the object's top): the mug's index reached inside the cup's wall
@@ -229,13 +229,14 @@ def design_proposed(hand: Hand, name: str) -> dict:
     sets screened in MuJoCo, the defaults of ``handgrasp contacts``), its reference posture
     (solved again to reach the contacts exactly) and its bounds about that posture."""
     from handgrasp import FINGER_NAMES, FingerIK
+    from handgrasp.experiments.methods import DEFAULT_METHOD, search_method
     from handgrasp.objects import load_object
     from handgrasp.planning.propose import ProposalSettings, contacts_document, propose
 
     shape = load_object(OBJECTS[name], DATA)
     settings = ProposalSettings()
     found = propose(shape, hand, FINGER_NAMES, 10, np.random.default_rng(0), settings,
-                    ik=FingerIK.default())
+                    ik=FingerIK.default(), method=search_method(DEFAULT_METHOD))
     if not found:
         raise RuntimeError(f"the proposer found no five-finger set on the {name}")
     doc = contacts_document(found[0], OBJECTS[name], FINGER_NAMES, settings.friction, hand)
