@@ -277,6 +277,11 @@ def main() -> None:
     load0, t0 = os.getloadavg(), time.perf_counter()
     out = {"machine": machine(), "load_average_start": load0, "methods": methods,
            "seeds": args.seeds, "steps": args.steps, "hold_settings": asdict(HoldSettings())}
+    previous = Path(__file__).parent / "results" / f"{args.out}.json"
+    if previous.exists():  # keep the parts not re-run (their machine and load are not kept)
+        import json
+
+        out = {**json.loads(previous.read_text()), **out}
     if "d" in args.parts:
         out["verify_table_md"], out["verify_s"] = part_d(ik)
     if "b" in args.parts:

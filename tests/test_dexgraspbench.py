@@ -164,8 +164,8 @@ def test_verify_protocol_on_the_command_line(tmp_path, capsys):
 
 
 def test_our_own_poses_keep_the_pregrasp_clear_of_the_mug(tmp_path):
-    """Version 0.2's mug reference hooks the index through the handle: DexGraspBench's x0.9
-    pre-grasp drives its proximal phalanx 2-4 mm into the handle, and resolving that turns
+    """Version 0.2's mug reference reaches inside the cup with the index: DexGraspBench's x0.9
+    pre-grasp drives its proximal phalanx 2-4 mm into the cup's wall, and resolving that turns
     the 100 g mug past 15° before the pushes. Our own poses back the pads off only as far as
     nothing goes deeper than the grasp itself, and press along the normals: it passes."""
     from helpers import reference_result

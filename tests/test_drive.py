@@ -119,8 +119,8 @@ def _simulate(path, seconds=2.0):
 @pytest.mark.parametrize("name", ["ball", "can", "mug"])
 def test_an_exported_grasp_holds_its_object_under_gravity(name, tmp_path):
     """SPEC §8's scene, loaded from its file: after the keyframe ``grasp`` and 2 s of MuJoCo
-    with gravity on, the object has not fallen (it settles by 1-1.6 mm) and the finger joints
-    stayed within 1° of the keyframe's posture (measured: 0.45-0.85°)."""
+    with gravity on, the object has not fallen (it settles by 1.1-1.9 mm) and the finger joints
+    stayed within 1° of the keyframe's posture (measured: 0.33-0.55°)."""
     doc = reference_result(name, tmp_path)
     result = tmp_path / "result.json"
     result.write_text(json.dumps(doc))
