@@ -179,25 +179,10 @@ def test_the_documented_ranks_are_the_ones_the_imports_give():
 # ------------------------------------------------------------------ what every module keeps to
 #: Functions longer than 60 lines and modules longer than 350, each with the reason it stays.
 LONG_FUNCTIONS = {
-    "hcnn/search.py::srv_loop": "the search's hot loop, one pass of eqs. (4)-(9) a step, kept "
-    "whole for speed (issue 22 changes it)",
-    "hcnn/robust.py::run_robust_trials": "the robust search's epochs, with issue 22's early "
-    "stop to come",
-    "hcnn/solid.py::SolidGraspEvaluator._choose": "the collision-aware expert choice, one "
-    "pass of the hot path (issue 22's kernels)",
-    "objects/segments.py::min_convex": "the capsule query's convex core, one vectorised pass "
-    "(issue 22's kernels)",
-    "objects/sdf_build.py::build_grid": "grown with issue 20/22's mesh work this round, not "
-    "yet split by its owner",
-    "hand/mjcf.py::hand_mjcf": "new with issue 23's actuators and inertias, not yet split by "
-    "its owner",
-    "physics/dexgraspbench.py::dexgraspbench_hold": "new with issue 23 (DexGraspBench's "
-    "protocol, its steps in order), not yet split by its owner",
+    "hcnn/robust.py::run_robust_trials": "its 26-line docstring and the two phases in order "
+    "(63 lines when split into buffers, stop rule and results, which take robust.py past 350)",
 }
-LONG_MODULES = {
-    "physics/dexgraspbench.py": "new with issue 23 (the protocol and its own poses), not yet "
-    "split by its owner",
-}
+LONG_MODULES: dict[str, str] = {}
 MAX_FUNCTION_LINES, MAX_MODULE_LINES = 60, 350
 
 
