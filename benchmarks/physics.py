@@ -7,7 +7,8 @@
 (b) Failure cases: each reference posture with the hand moved 2 cm straight away from the
     object, and a grasp with every finger on one face (the top of a 20 x 20 x 5 cm slab):
     both must fail.
-(c) Proposed contacts (``planning.propose``) per object and finger set (thumb + index;
+(c) Proposed contacts (``planning.propose``, screened as ``handgrasp contacts`` screens them: at
+    the default method's answers from each set) per object and finger set (thumb + index;
     thumb, index, middle; all five): how many of ``--proposals`` were found, their ε or
     opposition, and searches from them at σ_n = 0.1 (``--proposal-seeds`` seeds each): the
     median contact error (per trial the mean over the involved fingers of the pad-to-contact
@@ -35,7 +36,7 @@ import numpy as np
 from common import machine, print_table, write_json
 
 from handgrasp import FINGER_NAMES, FingerIK
-from handgrasp.experiments.methods import METHODS
+from handgrasp.experiments.methods import DEFAULT_METHOD, METHODS, search_method
 from handgrasp.experiments.results import trial_result
 from handgrasp.hcnn import GraspEvaluator, SearchSettings
 from handgrasp.physics.hold import HoldSettings, hold_test
@@ -194,7 +195,7 @@ def part_c(ik, methods, count, seeds, steps):
         for n, fingers in FINGER_SETS.items():
             t0 = time.perf_counter()
             props = propose(base.object, ik.hand, fingers, count, np.random.default_rng(n),
-                            ik=ik)
+                            ik=ik, method=search_method(DEFAULT_METHOD))
             propose_s = time.perf_counter() - t0
             quality = [p.opposition_deg if n == 2 else p.epsilon for p in props]
             scenarios = [scenario_from_dict(contacts_document(p, spec, fingers, FRICTION, ik.hand))

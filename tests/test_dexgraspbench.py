@@ -137,8 +137,8 @@ def test_verify_protocol_on_the_command_line(tmp_path, capsys):
 
     from handgrasp.cli import main
 
-    result = tmp_path / "can.json"
-    result.write_text(json.dumps(reference_result("can", tmp_path)))
+    result = tmp_path / "ball.json"  # its reference passes DexGraspBench's protocol (7.9°)
+    result.write_text(json.dumps(reference_result("ball", tmp_path)))
     report = tmp_path / "report.json"
     assert main(["verify", str(result), "--protocol", "dexgraspbench", "--out",
                  str(report)]) == 0

@@ -3,8 +3,9 @@
 The can, the ball and the mug take the contact proposer's best set by ε for all five fingers
 (:func:`design_proposed`): what ``handgrasp contacts --object OBJECT --fingers
 thumb,index,middle,ring,little --count 10 --seed 0`` writes first, screened in MuJoCo at its
-posture and at the default method's answers from it, with the joint angles solved again so
-that the pads reach the contacts exactly, and the proposer's bounds about that posture. Until
+posture and at the default method's answers from it, its contacts moved onto the surface and
+the joint angles solved again so that the pads reach them exactly with nothing penetrating
+(else the next set), and the proposer's bounds about that posture. Until
 0.3 they had contacts from a least-squares posture with every pad in a band below the rim
 (Table I's bounds shifted to the object's top): the mug's index reached inside the cup's wall
 with its proximal phalanx on the rim, and every answer of the default search at σ_n = 0.1
@@ -226,8 +227,9 @@ def design_block(hand: Hand) -> dict:
 
 def design_proposed(hand: Hand, name: str) -> dict:
     """can, ball, mug: the contact proposer's best set by ε for all five fingers (seed 0, ten
-    sets screened in MuJoCo, the defaults of ``handgrasp contacts``), its reference posture
-    (solved again to reach the contacts exactly) and its bounds about that posture."""
+    sets screened in MuJoCo, the defaults of ``handgrasp contacts``) made exact
+    (:func:`on_the_surface`; the next set if its posture then penetrates or fails the hold
+    test), and its bounds about that posture."""
     from handgrasp import FINGER_NAMES, FingerIK
     from handgrasp.experiments.methods import DEFAULT_METHOD, search_method
     from handgrasp.objects import load_object
@@ -237,21 +239,36 @@ def design_proposed(hand: Hand, name: str) -> dict:
     settings = ProposalSettings()
     found = propose(shape, hand, FINGER_NAMES, 10, np.random.default_rng(0), settings,
                     ik=FingerIK.default(), method=search_method(DEFAULT_METHOD))
-    if not found:
-        raise RuntimeError(f"the proposer found no five-finger set on the {name}")
-    doc = contacts_document(found[0], OBJECTS[name], FINGER_NAMES, settings.friction, hand)
-    doc = {key: doc[key] for key in ("format", "object", "contacts", "normals", "bounds",
-                                     "reference")}
-    # the proposer's posture reaches its contacts within about 0.3 mm: solve the joint angles
-    # again so that the pads touch them exactly, as every built-in reference does
+    for p in found:  # best first: the first whose exact posture touches and holds
+        doc = contacts_document(p, OBJECTS[name], FINGER_NAMES, settings.friction, hand)
+        doc = on_the_surface(hand, shape, name, {
+            key: doc[key] for key in ("format", "object", "contacts", "normals", "bounds",
+                                      "reference")})
+        if report(hand, name, doc):
+            return doc
+    raise RuntimeError(f"no five-finger set on the {name} of {len(found)} proposed is exact")
+
+
+def on_the_surface(hand: Hand, shape, name: str, doc: dict) -> dict:
+    """A proposed set made exact: its contacts (where the closing left the pads, up to 1 mm
+    off the surface) moved onto the surface along its normal, their normals the surface's, and
+    the joint angles solved again so that the pads touch them exactly, as every built-in
+    reference does."""
+    from handgrasp import FINGER_NAMES
+
     sc = scenario_from_dict(doc, name, base_dir=DATA)
+    c = sc.contacts
+    for _ in range(3):  # a few projections: exact on primitives, within 1e-6 m on the grid
+        c = c - shape.signed_distance(c)[:, None] * shape.normal(c)
+    n = shape.normal(c)
     pad = HandVolume(hand).pad_radius[:, None]
-    q = exact_posture(hand, shape, sc.reference_pose, sc.reference_q,
-                      sc.contacts + pad * sc.normals)
-    doc["reference"]["joint_angles_deg"] = {
-        f: [float(x) for x in np.rad2deg(q[i])] for i, f in enumerate(FINGER_NAMES)}
-    report(hand, name, doc)
-    return doc
+    q = exact_posture(hand, shape, sc.reference_pose, sc.reference_q, c + pad * n)
+    out = dict(doc)
+    out["contacts"] = {f: [float(x) for x in c[i]] for i, f in enumerate(FINGER_NAMES)}
+    out["normals"] = {f: [float(x) for x in n[i]] for i, f in enumerate(FINGER_NAMES)}
+    out["reference"] = {**doc["reference"], "joint_angles_deg": {
+        f: [float(x) for x in np.rad2deg(q[i])] for i, f in enumerate(FINGER_NAMES)}}
+    return out
 
 
 def main(names: list[str]) -> None:
