@@ -73,9 +73,14 @@ def test_a_grasp_2_cm_off_the_object_fails(name):
     pose[:3] += 0.02 * away / np.linalg.norm(away)
     r = hold(sc, pose, sc.reference_q)
     assert not r.passed
-    assert len(r.start.touching) < 5  # some fingers lost the object
-    assert max(p.movement.displacement_m for p in r.pushes) > 0.1
-    assert any(x.startswith("push ") and "moved" in x for x in r.reasons), r.reasons
+    # the grasps wrap the object (the thumb across from the fingers): moving the hand away
+    # from its centre drives the far side's fingers into it (measured: ball 9.8 mm, mug 8.8 mm)
+    assert r.reasons[0].startswith("penetration ") and max(r.start.penetration_m.values()) > 0.004
+    if name == "ball":  # and the ball, held by the near side alone, flies off in a push
+        assert max(p.movement.displacement_m for p in r.pushes) > 0.1
+        assert any(x.startswith("push ") and "moved" in x for x in r.reasons), r.reasons
+    else:  # the mug stays between the fingers but turns past 15° in a push
+        assert any(x.startswith("push ") and "turned" in x for x in r.reasons), r.reasons
 
 
 def one_face_grasp(rng):

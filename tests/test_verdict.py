@@ -28,6 +28,7 @@ from handgrasp.physics.hold_report import (
 from handgrasp.physics.hold_scene import HoldSettings, build_scene, place_object
 from handgrasp.physics.verify import ObjectNoise, verify
 from handgrasp.scenarios import get_scenario
+from handgrasp.scenarios.contacts_file import load_contacts
 
 mujoco = pytest.importorskip("mujoco")
 
@@ -103,7 +104,7 @@ def test_a_squeeze_that_drifts_fails():
 def test_pushes_are_measured_from_the_planned_pose():
     """Each push's largest movement is at least the squeeze's: at the push's start the object
     is where the squeeze left it."""
-    sc = get_scenario("mug")
+    sc = load_contacts(Path(__file__).parent / "data" / "mug_v02.json")  # 0.2's mug
     settings = HoldSettings()
     pose, q = sc.reference_pose, sc.reference_q
     from handgrasp.physics.squeeze import squeeze_normals
