@@ -147,7 +147,7 @@ def main() -> None:
         },
     )
     print(f"wrote {path}")
-    if str(args.plot):
+    if args.plot != Path():  # --plot '' (Path('') is '.'): no figure
         clean = [r for r in rows if r["noise"] == 0.0]
         floor = min((r["final_error_median_m"] for r in clean), default=None)
         plot(rows, bounds, config.methods, args.plot, floor, args.steps)
