@@ -106,7 +106,7 @@ def test_the_run_file_holds_the_settings_and_a_finished_invocation(written):
 DELETE = object()
 
 
-def _changed(doc: dict, path: tuple[str | int, ...], value: object) -> dict:
+def _changed(doc: dict | list, path: tuple[str | int, ...], value: object) -> dict | list:
     """A copy of ``doc`` with the field at ``path`` set to ``value`` (a function: of the field's
     value), or deleted."""
     doc = json.loads(json.dumps(doc))
@@ -202,6 +202,28 @@ def test_the_readers_refuse_what_they_cannot_read(written, tmp_path, kind):
     (tmp_path / "torn.json").write_text(json.dumps(doc)[:-5])
     with pytest.raises(InputError, match="not valid JSON"):
         READERS[kind](tmp_path / "torn.json")
+
+
+def test_grasp_types_json_validates_and_reads_back(capsys):
+    """What ``grasp-types --json`` prints (and the shipped data it comes from) validates, each
+    type reads back as itself; a type with a part that is none, or a field missing, fails."""
+    from importlib import resources
+
+    from handgrasp.scenarios.grasp_types import grasp_type_from_dict
+
+    assert main(["grasp-types", "--json"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    validate(printed, "grasp_types")
+    shipped = json.loads((resources.files("handgrasp.scenarios") / "data" /
+                          "grasp_types.json").read_text())["types"]
+    validate(shipped, "grasp_types")
+    assert [grasp_type_from_dict(t).to_json() for t in printed] == printed
+    for path, value, reason in (((0, "touch"), ["palm", "pinky_2"], "does not match"),
+                                ((0, "fingers", "thumb"), "grab", "is not one of"),
+                                ((0, "size_m"), [0.01], "is too short"),
+                                ((0, "category"), DELETE, "'category' is a required")):
+        found = errors(_changed(printed, path, value), "grasp_types")
+        assert found and all(reason in e for e in found), found
 
 
 def test_formats_md_names_every_schema_and_an_owner_that_exists():

@@ -74,11 +74,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="candidate hands per batch (default 400)")
     p.add_argument("--hold-tests", type=nonnegative_int_arg, default=300, metavar="N",
                    help="at most this many MuJoCo hold tests of the best sets, at their own "
-                   "posture and at three the finger IK gives near it (default 300; 0: rank "
-                   "by ε alone)")
+                   "posture and at three answers of --method's search from them (default "
+                   "300; 0: rank by ε alone)")
     p.add_argument("--ik", type=Path, metavar="FILE.npz",
-                   help="finger IK of the screening at other postures (default: the shipped "
-                   "model)")
+                   help="finger IK of the screening's searches (default: the shipped model)")
     add_method_arg(p, "the search whose answers from each set the hold screening tests (3 "
                    "trials at σn 0.1, 2000 steps each, in the set's bounds)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

@@ -10,7 +10,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "grasp-types", help="list the grasp types (GRASP taxonomy) that solve and contacts take",
         description="List the shipped grasp types of the GRASP taxonomy (Feix et al. 2016): "
         "name, category, opposition, thumb, the parts that touch and the object it suits.")
-    p.add_argument("--json", action="store_true", help="print the types' data as JSON")
+    p.add_argument("--json", action="store_true", help="print the types' data as JSON (a list "
+                   "of grasp types: docs/formats.md, 'Grasp types')")
     p.set_defaults(func=run)
 
 
