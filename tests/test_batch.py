@@ -22,8 +22,8 @@ from schemas import validate
 from handgrasp.cli import main
 from handgrasp.experiments.backends import dask_client
 from handgrasp.experiments.batch import BatchSettings, discover_objects, grasp_key, run_batch
+from handgrasp.experiments.batch.proposals_file import proposals_path
 from handgrasp.experiments.batch.records import RecordLog, encode
-from handgrasp.experiments.batch.run import proposals_path
 from handgrasp.experiments.batch.settings import derived_seed
 from handgrasp.util.validation import InputError
 
@@ -100,6 +100,8 @@ def test_clean_run_records_every_grasp_once(clean):
         assert r["seed"] == derived_seed(0, r["object"], "contacts", k, "seed", s)
     for line in (out / "grasps.jsonl").read_text().splitlines():  # timings too
         validate(json.loads(line), "record")
+    for name in ("ball.json", "box.json", "broken.stl"):  # the failed object's too
+        validate(json.loads(proposals_path(out, name).read_text()), "proposals")
     run_json = json.loads((out / "run.json").read_text())
     assert BatchSettings.from_json(run_json["settings"]) == settings
     assert (out / "summary.png").stat().st_size > 0

@@ -1,8 +1,9 @@
 """The documents of the experiment commands and of the URDF export (docs/formats.md): what
-``reproduce`` (summary.json), ``compare`` (compare.json), ``batch`` (run.json) and ``export
---grasp --format urdf`` (the joint positions) write, on tiny budgets, validates against its
-schema and reads back through its owner; a document with a field missing or of the wrong type
-fails validation, and its owner's reader refuses what it cannot read."""
+``reproduce`` (summary.json), ``compare`` (compare.json), ``batch`` (run.json and
+proposals/<object>.json) and ``export --grasp --format urdf`` (the joint positions) write, on
+tiny budgets, validates against its schema and reads back through its owner; a document with a
+field missing or of the wrong type fails validation, and its owner's reader refuses what it
+cannot read."""
 
 from __future__ import annotations
 
@@ -14,6 +15,11 @@ from schemas import errors, validate
 
 from handgrasp import Hand
 from handgrasp.cli import main
+from handgrasp.experiments.batch.proposals_file import (
+    PROPOSALS_FORMAT,
+    proposals_path,
+    read_proposals,
+)
 from handgrasp.experiments.batch.run_file import RUN_FORMAT, read_run
 from handgrasp.experiments.compare_file import COMPARE_FORMAT, read_compare
 from handgrasp.experiments.summary_file import SUMMARY_FORMAT, read_summary
@@ -23,7 +29,8 @@ from handgrasp.util.validation import InputError
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
-    """summary.json, compare.json and run.json as the commands write them (tiny budgets)."""
+    """summary.json, compare.json, run.json and the batch's proposals file as the commands
+    write them (tiny budgets)."""
     root = tmp_path_factory.mktemp("outputs")
     (root / "objects").mkdir()
     (root / "objects" / "ball.json").write_text('{"shape": "sphere", "radius_m": 0.035}')
@@ -41,6 +48,8 @@ def written(tmp_path_factory):
         folder = root / kind
         assert main([*argv, "--out", str(folder), "--quiet"]) == 0, kind
         out[kind] = (folder / name, json.loads((folder / name).read_text()))
+    proposals = proposals_path(root / "run", "ball.json")
+    out["proposals"] = (proposals, json.loads(proposals.read_text()))
     result = root / "ball.json"
     assert main(["solve", "--scenario", "ball", "--steps", "30", "--out", str(result),
                  "--quiet"]) == 0
@@ -52,9 +61,9 @@ def written(tmp_path_factory):
 
 
 READERS = {"summary": read_summary, "compare": read_compare, "run": lambda p: read_run(p)[0],
-           "joints": read_joints}
+           "joints": read_joints, "proposals": read_proposals}
 FORMATS = {"summary": SUMMARY_FORMAT, "compare": COMPARE_FORMAT, "run": RUN_FORMAT,
-           "joints": JOINTS_FORMAT}
+           "joints": JOINTS_FORMAT, "proposals": PROPOSALS_FORMAT}
 
 
 @pytest.mark.parametrize("kind", list(READERS))
@@ -100,6 +109,23 @@ def test_the_run_file_holds_the_settings_and_a_finished_invocation(written):
     assert doc["settings"]["method"] == "robust"  # the default
     (inv,) = doc["invocations"]
     assert inv["workers"] == 1 and inv["written"] == 1 and inv["wall_s"] > 0
+
+
+def test_the_proposals_file_holds_what_the_batch_searched(written):
+    """The sets that held are the contacts the records searched (this tiny batch's proposer
+    finds none: its one record says so)."""
+    _, doc = written["proposals"]
+    assert doc["name"] == "ball.json" and doc["error"] is None and doc["tries"] >= 1
+    assert doc["spec"] == {"format": "handgrasp.object/2", "shape": "sphere", "radius_m": 0.035}
+    assert len(doc["contacts"]) <= doc["screened"]["held"] <= doc["screened"]["tested"]
+    assert all(c["quality"]["reference_holds"] is True for c in doc["contacts"])
+    (record,) = [json.loads(line) for line in
+                 (written["run"][0].parent / "grasps.jsonl").read_text().splitlines()]
+    if doc["contacts"]:
+        assert record["contacts"] == doc["contacts"][0]
+    else:
+        assert record["contacts"] is None
+        assert record["error"].startswith("contacts: the proposer found 0 of 1 contact sets")
 
 
 #: Marks a field to delete in :func:`_changed`.
@@ -166,6 +192,22 @@ BROKEN = {
         (("hand",), {"length_m": 0.19}, "'breadth_m' is a required"),
         (("format",), "handgrasp.joints/1", "'handgrasp.joints/2' was expected"),
     ],
+    "proposals": [
+        (("contacts",), DELETE, "'contacts' is a required"),
+        (("name",), 3, "not of type 'string'"),
+        (("wall_s",), "1.5", "not of type 'number'"),
+        (("tries",), 0, "less than the minimum of 1"),
+        (("screened", "held"), "1", "not of type 'integer'"),
+        (("screened", "tested"), DELETE, "'tested' is a required"),
+        (("contacts",), [{"quality": {"epsilon": 0.1}}], "'contacts' is a required"),
+        (("contacts",), {}, "not of type 'array'"),
+        (("spec",), {"shape": "ball"}, "is not valid under any"),
+        # a proposed object has its screening; a failed one has no contacts
+        (("screened",), DELETE, "is not valid under any"),
+        (("error",), "object: mesh file", "is not valid under any"),
+        (("extra",), 0, "'extra' was unexpected"),
+        (("format",), "handgrasp.contacts/2", "'handgrasp.proposals/2' was expected"),
+    ],
 }
 
 
@@ -190,7 +232,7 @@ def test_a_killed_invocation_still_validates(written):
 def test_the_readers_refuse_what_they_cannot_read(written, tmp_path, kind):
     path, doc = written[kind]
     required = {"summary": "noise_levels", "compare": "runs", "run": "settings",
-                "joints": "joint_positions"}[kind]
+                "joints": "joint_positions", "proposals": "contacts"}[kind]
     for bad, needle in ((_changed(doc, (required,), DELETE),
                          required if kind != "run" else "cannot read"),
                         (_changed(doc, ("format",), "handgrasp.other/9"), "format"),
@@ -202,6 +244,22 @@ def test_the_readers_refuse_what_they_cannot_read(written, tmp_path, kind):
     (tmp_path / "torn.json").write_text(json.dumps(doc)[:-5])
     with pytest.raises(InputError, match="not valid JSON"):
         READERS[kind](tmp_path / "torn.json")
+
+
+def test_a_failed_object_validates_and_the_reader_refuses_a_file_without_format(written,
+                                                                             tmp_path):
+    """A failed object's proposals validate (no spec, no contacts, no screening); a proposals
+    file without ``format`` (written before 0.3) is refused, as one of a proposed object
+    without its screening (the batch then proposes the object again)."""
+    _, doc = written["proposals"]
+    failed = {k: doc[k] for k in ("format", "name", "wall_s")}
+    failed.update(spec=None, contacts=[], error="object: mesh file has no faces")
+    validate(failed, "proposals")
+    for bad, needle in ((_changed(doc, ("format",), DELETE), "format None"),
+                        (_changed(doc, ("screened",), DELETE), "'screened' must be")):
+        (tmp_path / "bad.json").write_text(json.dumps(bad))
+        with pytest.raises(InputError, match=needle):
+            read_proposals(tmp_path / "bad.json")
 
 
 def test_grasp_types_json_validates_and_reads_back(capsys):

@@ -42,13 +42,18 @@ def check_format(doc: Mapping[str, object], kind: str, where: object) -> None:
                          f"{format_tag(kind)!r} (or files without 'format', from 0.2)")
 
 
-def checked_document(doc: object, kind: str, where: object,
-                     required: Sequence[str]) -> dict[str, object]:
-    """``doc`` as a document of ``kind`` (:func:`check_format`) with the keys ``required``,
-    else a one-line :class:`InputError` naming the first one missing."""
+def checked_document(doc: object, kind: str, where: object, required: Sequence[str], *,
+                     unstamped: bool = True) -> dict[str, object]:
+    """``doc`` as a document of ``kind`` (:func:`check_format`; with ``unstamped`` False, a
+    document without ``format`` is refused too) with the keys ``required``, else a one-line
+    :class:`InputError` naming the first one missing."""
     if not isinstance(doc, Mapping):
         raise InputError(f"{where}: the top level must be a JSON object")
-    check_format(doc, kind, where)
+    if unstamped:
+        check_format(doc, kind, where)
+    elif doc.get("format") != format_tag(kind):
+        raise InputError(f"{where}: {kind} of format {doc.get('format')!r}; this handgrasp "
+                         f"reads {format_tag(kind)!r} only")
     missing = [k for k in required if k not in doc]
     if missing:
         raise InputError(f"{where} is not a {kind} file: {missing[0]!r} is missing")

@@ -7,6 +7,7 @@ Layout of ``DIR``::
     grasps.jsonl             the records (:mod:`.records`), one a line
     proposals/<object>.json  each object's proposed contact sets (or why it failed), written
                              once, atomically, before any of its grasps runs
+                             (:mod:`.proposals_file`)
     summary.md, summary.png  at the end (:mod:`.summary`)
 
 Resuming is the same as running: the records on disk say which keys are done; an object with
@@ -19,8 +20,6 @@ driver looks at the next finished task, so a kill loses at most the tasks in fli
 
 from __future__ import annotations
 
-import hashlib
-import re
 import shutil
 import time
 from collections.abc import Callable, Hashable
@@ -28,10 +27,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ...util.files import read_json, write_json_atomic
 from ...util.progress import Progress
 from ...util.validation import InputError
 from .pool import Pool, open_pool
+from .proposals_file import PROPOSALS_DIR, proposals_path, read_proposals, write_proposals
 from .records import RecordLog, base_record, folder_lock
 from .run_file import invocation_ended, invocation_started, read_run, run_document, write_run
 from .settings import BatchObject, BatchSettings, grasp_key
@@ -48,7 +47,7 @@ from .tasks import (
 if TYPE_CHECKING:
     from distributed import Client
 
-RUN_FILE, GRASPS_FILE, PROPOSALS_DIR = "run.json", "grasps.jsonl", "proposals"
+RUN_FILE, GRASPS_FILE = "run.json", "grasps.jsonl"
 SUMMARY_FILES = ("summary.md", "summary.png")
 #: How often a local pool that lost a worker is started again in one run.
 MAX_RESTARTS = 3
@@ -85,11 +84,6 @@ class BatchReport:
         return self.verified / self.wall_s if self.wall_s > 0 else 0.0
 
 
-def proposals_path(out: Path, name: str) -> Path:
-    slug = re.sub(r"[^A-Za-z0-9._-]+", "_", name)[:80]
-    return out / PROPOSALS_DIR / f"{slug}-{hashlib.sha256(name.encode()).hexdigest()[:8]}.json"
-
-
 def screened_sets(out: Path, settings: BatchSettings) -> dict[str, dict[str, int]]:
     """Each object's proposer screening ``{"tested", "held"}``, from its proposals file
     (objects without one, or whose proposer failed, are left out)."""
@@ -97,10 +91,10 @@ def screened_sets(out: Path, settings: BatchSettings) -> dict[str, dict[str, int
     for obj in settings.objects:
         path = proposals_path(out, obj.name)
         try:
-            props = read_json(path, "proposals") if path.exists() else None
+            props = read_proposals(path) if path.exists() else None
         except InputError:
             props = None
-        if isinstance(props, dict) and isinstance(props.get("screened"), dict):
+        if props is not None and props["error"] is None:
             found[obj.name] = props["screened"]
     return found
 
@@ -166,15 +160,13 @@ class _Driver:
         if not path.exists():
             return None
         try:
-            props = read_json(path, "proposals")
+            props = read_proposals(path)
         except InputError:
             return None  # proposed again: the same generator gives the same sets
-        return props if isinstance(props, dict) and props.get("name") == obj.name else None
+        return props if props["name"] == obj.name else None
 
     def _proposed(self, obj: BatchObject, props: dict[str, object]) -> None:
-        path = proposals_path(self.out, obj.name)
-        path.parent.mkdir(exist_ok=True)
-        write_json_atomic(path, props)
+        write_proposals(proposals_path(self.out, obj.name), props)
         self._plan(obj, props)
 
     def _plan(self, obj: BatchObject, props: dict[str, object]) -> None:

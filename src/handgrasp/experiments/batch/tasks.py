@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ...util.validation import InputError
+from .proposals_file import proposals_document
 from .records import base_record
 from .settings import derived_seed
 
@@ -57,9 +58,8 @@ class ProposeJob:
 
 
 def propose_task(job: ProposeJob) -> dict[str, object]:
-    """``{"name", "spec", "contacts": [contacts documents, best first], "screened", "error",
-    "tries", "wall_s"}``; ``error`` is None, or why the object failed (``contacts`` then
-    empty).
+    """The object's proposals file (:func:`~.proposals_file.proposals_document`): its
+    contacts documents, best first, and the screening; or why the object failed.
 
     Only the sets whose posture holds in MuJoCo (``reference_holds: true``) are kept, the
     screening ``handgrasp contacts`` runs (:func:`~handgrasp.planning.propose.propose` with the
@@ -75,7 +75,6 @@ def propose_task(job: ProposeJob) -> dict[str, object]:
     from ...planning.propose import ProposalSettings, contacts_document, propose
 
     t0 = time.perf_counter()
-    out: dict[str, object] = {"name": job.name, "spec": None, "contacts": [], "error": None}
     try:
         spec = object_file_spec(job.path, job.scale)
         shape = load_object(spec, Path(job.path).parent)
@@ -93,15 +92,13 @@ def propose_task(job: ProposeJob) -> dict[str, object]:
                 best = found
             if holding(best) >= job.count:
                 break
-        out.update(spec=spec, tries=tries,
-                   screened={"tested": sum(p.holds is not None for p in best),
-                             "held": holding(best)},
-                   contacts=[contacts_document(p, spec, job.fingers, job.friction, hand)
-                             for p in best if p.holds is True])
+        contacts = [contacts_document(p, spec, job.fingers, job.friction, hand)
+                    for p in best if p.holds is True]
     except Exception as exc:  # the object fails, the batch goes on
-        out["error"] = reason(exc)
-    out["wall_s"] = time.perf_counter() - t0
-    return out
+        return proposals_document(job.name, time.perf_counter() - t0, error=reason(exc))
+    return proposals_document(job.name, time.perf_counter() - t0, spec=spec, contacts=contacts,
+                              tries=tries, tested=sum(p.holds is not None for p in best),
+                              held=holding(best))
 
 
 @dataclass(frozen=True)
