@@ -55,7 +55,7 @@ IMPORT_ONLY = {
     "meshes_as_they_come": "repairs and grids meshes with holes (45 s for --parts holes)",
     "user_batch": "a batch over pybullet_data's meshes (over 150 s with one contact set, one "
     "seed and 10 steps)",
-    "real_meshes": "reads and repairs the 36 meshes of pybullet_data's battery (over a "
+    "real_meshes": "reads and repairs the 46 meshes of pybullet_data's battery (over a "
     "minute with --intake-only)",
 }
 
