@@ -52,6 +52,14 @@ def write_json(name: str, data: dict) -> Path:
     return path
 
 
+def with_previous(name: str, data: dict) -> dict:
+    """``data`` over the results file ``name`` written before, if any: the parts of a
+    benchmark that this run does not re-run keep their figures (the new run's keys win, so
+    the machine and the load are this run's)."""
+    path = RESULTS / f"{name}.json"
+    return {**json.loads(path.read_text()), **data} if path.exists() else data
+
+
 def print_table(headers: list[str], rows: list[list[object]]) -> str:
     """Print and return a Markdown table."""
 

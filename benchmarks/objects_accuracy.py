@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from common import machine, print_table, write_json
+from common import machine, print_table, with_previous, write_json
 
 from handgrasp import FingerIK, Hand
 from handgrasp.experiments.methods import METHODS
@@ -137,12 +137,8 @@ def main() -> None:
     p.add_argument("--seeds", type=int, default=10)
     args = p.parse_args()
     ik = FingerIK.default(HAND)
-    doc = {"machine": machine(), "load_before": os.getloadavg()}
-    out = Path(__file__).parent / "results" / "objects_accuracy.json"
-    if out.exists():  # keep the sections not re-run
-        import json
-
-        doc = {**json.loads(out.read_text()), **doc}
+    doc = with_previous("objects_accuracy", {"machine": machine(),
+                                             "load_before": os.getloadavg()})
     for section, fn in (("mujoco", mujoco_section), ("accuracy", accuracy_section),
                         ("weights", weights_section)):
         if args.only in (None, section):

@@ -33,7 +33,7 @@ from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
-from common import machine, print_table, write_json
+from common import machine, print_table, with_previous, write_json
 
 from handgrasp import FINGER_NAMES, FingerIK
 from handgrasp.experiments.methods import DEFAULT_METHOD, METHODS, search_method
@@ -278,11 +278,7 @@ def main() -> None:
     load0, t0 = os.getloadavg(), time.perf_counter()
     out = {"machine": machine(), "load_average_start": load0, "methods": methods,
            "seeds": args.seeds, "steps": args.steps, "hold_settings": asdict(HoldSettings())}
-    previous = Path(__file__).parent / "results" / f"{args.out}.json"
-    if previous.exists():  # keep the parts not re-run (their machine and load are not kept)
-        import json
-
-        out = {**json.loads(previous.read_text()), **out}
+    out = with_previous(args.out, out)  # the parts not re-run keep their figures
     if "d" in args.parts:
         out["verify_table_md"], out["verify_s"] = part_d(ik)
     if "b" in args.parts:
