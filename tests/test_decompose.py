@@ -61,6 +61,20 @@ def coacd_calls(monkeypatch):
     return calls
 
 
+def assert_parts_cover_the_l(parts, mesh, rng: np.random.Generator) -> None:
+    """Points inside the L lie inside some part (to 0.5 mm: CoACD's hulls are approximate),
+    and the parts do not stick out of the L's bounding box by more than that."""
+    points = inside_l(rng, 2000)
+    depth = np.full(len(points), np.inf)
+    for part in parts:
+        eq = ConvexHull(part.vertices).equations
+        depth = np.minimum(depth, (points @ eq[:, :3].T + eq[:, 3]).max(axis=1))
+    assert depth.max() <= 5e-4, depth.max()
+    lo, hi = mesh.bounds
+    for part in parts:
+        assert (part.bounds[0] >= lo - 5e-4).all() and (part.bounds[1] <= hi + 5e-4).all()
+
+
 def test_the_test_mesh_is_a_closed_non_convex_l():
     mesh = l_prism()
     assert mesh.is_watertight and mesh.is_winding_consistent
@@ -79,17 +93,7 @@ def test_parts_are_convex_cover_the_mesh_and_keep_its_volume(tmp_path, capfd):
         assert np.isclose(part.volume, ConvexHull(part.vertices).volume, rtol=1e-6)
     total = sum(p.volume for p in parts)
     assert abs(total - mesh.volume) <= 0.01 * mesh.volume
-    # Points inside the L lie inside some part (to 0.5 mm: CoACD's hulls are approximate).
-    points = inside_l(np.random.default_rng(0), 2000)
-    depth = np.full(len(points), np.inf)
-    for part in parts:
-        eq = ConvexHull(part.vertices).equations
-        depth = np.minimum(depth, (points @ eq[:, :3].T + eq[:, 3]).max(axis=1))
-    assert depth.max() <= 5e-4, depth.max()
-    # And the parts do not stick out of the L's bounding box by more than that.
-    lo, hi = mesh.bounds
-    for part in parts:
-        assert (part.bounds[0] >= lo - 5e-4).all() and (part.bounds[1] <= hi + 5e-4).all()
+    assert_parts_cover_the_l(parts, mesh, np.random.default_rng(0))
     # Deterministic: a fresh run (another cache folder) gives the same parts.
     again = convex_parts(mesh, cache_dir=tmp_path / "other")
     assert [p.vertices.tolist() for p in again] == [p.vertices.tolist() for p in parts]
@@ -223,15 +227,7 @@ def test_a_fine_closed_mesh_is_decomposed_from_a_simplified_copy(tmp_path, monke
     assert faces <= decompose.SIMPLIFY_FACES, "CoACD got the simplified copy"
     assert settings["preprocess_mode"] == "off" and settings["mcts_iterations"] == 60
     # the parts of the copy still cover the true L and stay in its box (as the coarse L's)
-    points = inside_l(np.random.default_rng(1), 2000)
-    depth = np.full(len(points), np.inf)
-    for part in parts:
-        eq = ConvexHull(part.vertices).equations
-        depth = np.minimum(depth, (points @ eq[:, :3].T + eq[:, 3]).max(axis=1))
-    assert depth.max() <= 5e-4, depth.max()
-    lo, hi = mesh.bounds
-    assert all((p.bounds[0] >= lo - 5e-4).all() and (p.bounds[1] <= hi + 5e-4).all()
-               for p in parts)
+    assert_parts_cover_the_l(parts, mesh, np.random.default_rng(1))
     assert abs(sum(p.volume for p in parts) - mesh.volume) <= 0.01 * mesh.volume
 
 
